@@ -1,0 +1,1 @@
+//! Catalogue (filled by the catalogue work).

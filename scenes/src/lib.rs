@@ -1,0 +1,32 @@
+//! `scenes`: the shared world model of pam.
+//!
+//! What it is for: the types and files every other pam crate agrees on.
+//! - [`geometry`]: rigid poses (translation in mm), scalar-first quaternions, pinhole
+//!   intrinsics in the OpenCV convention.
+//! - [`mesh`]: one triangle-mesh type and its loaders (OBJ+MTL+texture, glTF/GLB, PLY, OFF).
+//! - [`model`] and [`catalogue`]: object models in millimetres with their BOP info (diameter,
+//!   extent, symmetries), loaded from BOP or YCB-Video folders, or the built-in
+//!   [`procedural`] objects when no folder is given.
+//! - [`bop`]: a writer and a reader for BOP dataset splits, as bop_toolkit reads them.
+//! - [`preset`]: TOML scene descriptions for the renderer, with the shipped presets.
+//!
+//! What it is not for: rendering (`render`), networks (`infer`), training (`train`). It has no
+//! GPU or tensor dependency, so every crate can use it cheaply.
+//!
+//! Units: millimetres in files and in [`geometry::Pose`] (BOP convention); the networks
+//! convert to metres at their boundary.
+
+pub mod bop;
+pub mod catalogue;
+pub mod error;
+pub mod geometry;
+pub mod io;
+pub mod mesh;
+pub mod model;
+pub mod preset;
+pub mod procedural;
+
+pub use error::{Error, Result};
+pub use geometry::{Intrinsics, Pose, Quaternion};
+pub use mesh::{LoadOptions, Mesh};
+pub use model::{ModelInfo, ObjectModel};

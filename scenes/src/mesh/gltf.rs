@@ -1,0 +1,7 @@
+//! placeholder
+use super::{LoadOptions, Mesh};
+use crate::error::{Error, Result};
+use std::path::Path;
+pub fn load(path: &Path, _o: &LoadOptions) -> Result<Mesh> {
+    Err(Error::format(path, "file", "glTF reader not built yet"))
+}

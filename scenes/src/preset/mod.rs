@@ -1,0 +1,1 @@
+//! Scene presets (filled by the preset work).

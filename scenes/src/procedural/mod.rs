@@ -1,0 +1,1 @@
+//! Built-in procedural objects (filled by the procedural work).

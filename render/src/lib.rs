@@ -1,3 +1,11 @@
-//! `pam-render`: ray-traced BOP datasets of cluttered, occluded scenes (issue: render).
+//! `pam-render`: ray-traced BOP datasets of cluttered, occluded scenes.
 //!
-//! Built on `scenes`; not yet implemented beyond this crate skeleton.
+//! What it is for: turning a catalogue of object models (`scenes`) and a scene preset into
+//! BOP-format training data (RGB, z-depth, amodal and visible masks, exact poses) on CPUs.
+//! What it is not for: reading datasets back (that is `scenes::bop`) or networks.
+//!
+//! Lengths are millimetres throughout: meshes, poses, depth.
+
+pub mod accel;
+pub mod camera;
+pub mod gbuffer;

@@ -1,0 +1,104 @@
+//! Bottom level: the BVH of one mesh in its model frame.
+
+use std::time::Duration;
+
+use glam::{Vec2, Vec3A};
+use obvhs::BvhBuildParams;
+use obvhs::cwbvh::CwBvh;
+use obvhs::cwbvh::builder::build_cwbvh_from_tris;
+use obvhs::ray::{Ray, RayHit};
+use obvhs::rt_triangle::RtTriangle;
+use obvhs::triangle::Triangle;
+use scenes::Mesh;
+
+/// A mesh's BVH with its triangles stored in BVH order, so the traversal's primitive id
+/// indexes them directly.
+pub struct Blas {
+    bvh: CwBvh,
+    triangles: Vec<RtTriangle>,
+    /// BVH order -> triangle index in the source mesh.
+    mesh_triangle: Vec<u32>,
+    bounds: obvhs::aabb::Aabb,
+}
+
+/// A hit in a mesh's model frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LocalHit {
+    /// Ray parameter; with the camera's z = 1 ray directions this is z-depth in mm.
+    pub t: f32,
+    /// Triangle index in the source mesh.
+    pub triangle: u32,
+    /// Barycentric weights of vertices 1 and 2 (vertex 0 gets `1 - u - v`).
+    pub uv: Vec2,
+}
+
+impl Blas {
+    /// Builds the BVH of `mesh` (positions in mm). `medium_build` measured the best trade-off
+    /// between build time and traversal speed on YCB-sized meshes (renderer.md 1.7).
+    pub fn build(mesh: &Mesh) -> Blas {
+        let tris: Vec<Triangle> = mesh
+            .triangles
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|i| Vec3A::from(mesh.positions[i as usize]));
+                Triangle {
+                    v0: a,
+                    v1: b,
+                    v2: c,
+                }
+            })
+            .collect();
+        // No spatial pre-splits (medium_build has none), so primitive_indices is a permutation.
+        let bvh = build_cwbvh_from_tris(
+            &tris,
+            BvhBuildParams::medium_build(),
+            &mut Duration::default(),
+        );
+        let triangles = bvh
+            .primitive_indices
+            .iter()
+            .map(|&i| RtTriangle::from(&tris[i as usize]))
+            .collect();
+        let mesh_triangle = bvh.primitive_indices.clone();
+        let bounds = bvh.total_aabb;
+        Blas {
+            bvh,
+            triangles,
+            mesh_triangle,
+            bounds,
+        }
+    }
+
+    /// Bounding box in the model frame (mm).
+    pub fn bounds(&self) -> obvhs::aabb::Aabb {
+        self.bounds
+    }
+
+    pub fn triangle_count(&self) -> usize {
+        self.triangles.len()
+    }
+
+    /// Closest hit along `ray` (model frame) within `[ray.tmin, ray.tmax]`.
+    pub fn closest(&self, ray: &Ray) -> Option<LocalHit> {
+        let mut hit = RayHit::none();
+        if !self
+            .bvh
+            .ray_traverse(*ray, &mut hit, |r, id| self.triangles[id].intersect(r))
+        {
+            return None;
+        }
+        let id = hit.primitive_id as usize;
+        Some(LocalHit {
+            t: hit.t,
+            triangle: self.mesh_triangle[id],
+            uv: self.triangles[id].compute_barycentric(ray),
+        })
+    }
+
+    /// Whether anything lies along `ray` within `[ray.tmin, ray.tmax]` (shadow queries).
+    pub fn occluded(&self, ray: &Ray) -> bool {
+        !self
+            .bvh
+            .ray_traverse_miss(*ray, |r, id| self.triangles[id].intersect(r))
+    }
+}

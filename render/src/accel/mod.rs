@@ -1,0 +1,12 @@
+//! Ray-scene intersection: one BVH per mesh (built once per run) and a small top level over
+//! the instances of a scene (rebuilt per scene), both with `obvhs`.
+//!
+//! obvhs has no instancing, so the top level's leaf test transforms the ray into the
+//! instance's model frame with the inverse rigid transform; a rigid transform keeps the ray
+//! parameter `t`, so hits are comparable across instances. All lengths are millimetres.
+
+mod blas;
+mod tlas;
+
+pub use blas::{Blas, LocalHit};
+pub use tlas::{Hit, Instance, SceneAccel};

@@ -1,0 +1,153 @@
+//! Top level: a BVH over the instance bounding boxes of one scene.
+
+use std::time::Duration;
+
+use glam::{Affine3A, Vec2, Vec3A};
+use obvhs::BvhBuildParams;
+use obvhs::aabb::Aabb;
+use obvhs::cwbvh::CwBvh;
+use obvhs::cwbvh::builder::build_cwbvh;
+use obvhs::ray::{Ray, RayHit};
+
+use super::Blas;
+
+/// One placed copy of a mesh.
+#[derive(Debug, Clone, Copy)]
+pub struct Instance {
+    /// Index of the mesh's [`Blas`] in the slice given to [`SceneAccel::build`].
+    pub blas: usize,
+    /// Rigid model-to-world transform (mm). Must not scale: hits keep their `t` only then.
+    pub model_to_world: Affine3A,
+}
+
+/// A closest hit in the scene.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Hit {
+    /// Ray parameter; z-depth in mm for camera rays with z = 1 directions.
+    pub t: f32,
+    /// Index into the scene's instance list.
+    pub instance: u32,
+    /// Triangle index in the instance's mesh.
+    pub triangle: u32,
+    /// Barycentric weights of the triangle's vertices 1 and 2.
+    pub uv: Vec2,
+}
+
+/// The instances of one scene over shared per-mesh BVHs.
+pub struct SceneAccel<'a> {
+    blases: &'a [Blas],
+    instances: Vec<Instance>,
+    world_to_model: Vec<Affine3A>,
+    /// Instances in TLAS order (the TLAS's primitive ids index this).
+    order: Vec<u32>,
+    tlas: CwBvh,
+}
+
+impl<'a> SceneAccel<'a> {
+    /// Builds the top level over `instances` (about 0.1 ms for 20 instances).
+    pub fn build(blases: &'a [Blas], instances: Vec<Instance>) -> SceneAccel<'a> {
+        let boxes: Vec<Aabb> = instances
+            .iter()
+            .map(|inst| transformed_aabb(&blases[inst.blas].bounds(), &inst.model_to_world))
+            .collect();
+        let tlas = build_cwbvh(
+            &boxes,
+            BvhBuildParams::medium_build(),
+            &mut Duration::default(),
+        );
+        let order = tlas.primitive_indices.clone();
+        let world_to_model = instances
+            .iter()
+            .map(|i| i.model_to_world.inverse())
+            .collect();
+        SceneAccel {
+            blases,
+            instances,
+            world_to_model,
+            order,
+            tlas,
+        }
+    }
+
+    pub fn instances(&self) -> &[Instance] {
+        &self.instances
+    }
+
+    fn to_model(&self, instance: usize, ray: &Ray) -> Ray {
+        let m = &self.world_to_model[instance];
+        Ray::new(
+            m.transform_point3a(ray.origin),
+            m.transform_vector3a(ray.direction),
+            ray.tmin,
+            ray.tmax,
+        )
+    }
+
+    /// Closest hit over all instances.
+    pub fn closest(&self, ray: &Ray) -> Option<Hit> {
+        if self.instances.is_empty() {
+            return None;
+        }
+        let mut best: Option<Hit> = None;
+        let mut hit = RayHit::none();
+        self.tlas.ray_traverse(*ray, &mut hit, |r, id| {
+            let inst = self.order[id] as usize;
+            let local = self.to_model(inst, r);
+            match self.blases[self.instances[inst].blas].closest(&local) {
+                Some(h) => {
+                    best = Some(Hit {
+                        t: h.t,
+                        instance: inst as u32,
+                        triangle: h.triangle,
+                        uv: h.uv,
+                    });
+                    h.t
+                }
+                None => f32::INFINITY,
+            }
+        });
+        best
+    }
+
+    /// Closest hit on one instance alone (amodal masks trace each object by itself).
+    pub fn closest_on(&self, instance: usize, ray: &Ray) -> Option<Hit> {
+        let local = self.to_model(instance, ray);
+        self.blases[self.instances[instance].blas]
+            .closest(&local)
+            .map(|h| Hit {
+                t: h.t,
+                instance: instance as u32,
+                triangle: h.triangle,
+                uv: h.uv,
+            })
+    }
+
+    /// Whether any instance blocks `ray` within its range (shadow rays).
+    pub fn occluded(&self, ray: &Ray) -> bool {
+        if self.instances.is_empty() {
+            return false;
+        }
+        !self.tlas.ray_traverse_miss(*ray, |r, id| {
+            let inst = self.order[id] as usize;
+            if self.blases[self.instances[inst].blas].occluded(&self.to_model(inst, r)) {
+                0.0f32.max(r.tmin)
+            } else {
+                f32::INFINITY
+            }
+        })
+    }
+}
+
+/// The world-space box of a model-space box under a rigid transform (its 8 corners).
+fn transformed_aabb(b: &Aabb, m: &Affine3A) -> Aabb {
+    let mut out = Aabb::empty();
+    for i in 0..8 {
+        let corner = Vec3A::new(
+            if i & 1 == 0 { b.min.x } else { b.max.x },
+            if i & 2 == 0 { b.min.y } else { b.max.y },
+            if i & 4 == 0 { b.min.z } else { b.max.z },
+        );
+        out.extend(m.transform_point3a(corner));
+    }
+    out
+}

@@ -1,0 +1,81 @@
+//! The geometry buffer: what the centre ray of every pixel hits.
+//!
+//! Depth, instance id and normal come from one ray through each pixel centre (OpenCV
+//! convention), never from supersampling, so ground truth is exact and free of blending.
+
+use glam::Vec3;
+use rayon::prelude::*;
+
+use crate::accel::{Hit, SceneAccel};
+use crate::camera::Camera;
+
+/// Instance id of pixels that hit nothing.
+pub const NO_INSTANCE: u32 = u32::MAX;
+
+/// Per-pixel primary-ray results, row-major.
+pub struct GBuffer {
+    pub width: u32,
+    pub height: u32,
+    /// Z-depth in mm (not ray length); 0 where the ray hit nothing.
+    pub depth_mm: Vec<f32>,
+    /// Index of the hit instance, or [`NO_INSTANCE`].
+    pub instance: Vec<u32>,
+    /// The full hit record per pixel (triangle and barycentrics, for shading).
+    pub hits: Vec<Option<Hit>>,
+}
+
+impl GBuffer {
+    /// Traces the centre ray of every pixel. Rows are traced in parallel; each pixel's result
+    /// depends on nothing but its coordinates, so the buffer is identical for any thread count.
+    pub fn trace(accel: &SceneAccel, camera: &Camera) -> GBuffer {
+        let (w, h) = (camera.intrinsics.width, camera.intrinsics.height);
+        let c2w = camera.camera_to_world();
+        let hits: Vec<Option<Hit>> = (0..h)
+            .into_par_iter()
+            .flat_map_iter(|v| {
+                let c2w = &c2w;
+                (0..w).map(move |u| accel.closest(&camera.ray(c2w, u as f64, v as f64)))
+            })
+            .collect();
+        let depth_mm = hits.iter().map(|h| h.map_or(0.0, |h| h.t)).collect();
+        let instance = hits
+            .iter()
+            .map(|h| h.map_or(NO_INSTANCE, |h| h.instance))
+            .collect();
+        GBuffer {
+            width: w,
+            height: h,
+            depth_mm,
+            instance,
+            hits,
+        }
+    }
+
+    /// Number of pixels.
+    pub fn len(&self) -> usize {
+        self.depth_mm.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.depth_mm.is_empty()
+    }
+
+    /// Index of pixel (column `u`, row `v`).
+    pub fn index(&self, u: u32, v: u32) -> usize {
+        (v * self.width + u) as usize
+    }
+}
+
+/// The interpolated shading normal of a hit in world coordinates, facing the ray origin.
+pub fn shading_normal(
+    mesh: &scenes::Mesh,
+    hit: &Hit,
+    model_to_world: &glam::Affine3A,
+    ray_dir: Vec3,
+) -> Vec3 {
+    let [i0, i1, i2] = mesh.triangles[hit.triangle as usize].map(|i| i as usize);
+    let (u, v) = (hit.uv.x, hit.uv.y);
+    let n = mesh.normals[i0] * (1.0 - u - v) + mesh.normals[i1] * u + mesh.normals[i2] * v;
+    let n = model_to_world.transform_vector3(n).normalize_or_zero();
+    if n.dot(ray_dir) > 0.0 { -n } else { n }
+}

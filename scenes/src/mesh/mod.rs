@@ -82,7 +82,7 @@ impl Mesh {
         let mesh = match ext.as_str() {
             "obj" => obj::load(path, options)?,
             "gltf" | "glb" => gltf::load(path, options)?,
-            "ply" => ply::load(path)?,
+            "ply" => ply::load(path, options)?,
             "off" => off::load(path)?,
             _ => {
                 return Err(Error::format(

@@ -1,0 +1,63 @@
+//! `[render]`: image quality and output formats.
+
+use serde::{Deserialize, Serialize};
+
+/// The RGB image format.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RgbFormat {
+    /// Lossless 8-bit PNG (BOP real-image splits).
+    Png,
+    /// JPEG (BOP PBR splits, BlenderProc `write_bop`).
+    Jpg,
+}
+
+impl RgbFormat {
+    /// The file extension, without the dot.
+    pub fn extension(self) -> &'static str {
+        match self {
+            RgbFormat::Png => "png",
+            RgbFormat::Jpg => "jpg",
+        }
+    }
+}
+
+/// `[render]`: how images are rendered and written.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Render {
+    /// Rays per pixel for RGB (BlenderProc caps Cycles at 50). Depth and masks always use one
+    /// ray through the pixel centre, as BlenderProc renders depth without anti-aliasing.
+    pub samples_per_pixel: u32,
+    /// Shadow rays towards each light.
+    pub shadows: bool,
+    /// Ambient occlusion on the ambient term.
+    pub ambient_occlusion: bool,
+    /// RGB file format.
+    pub rgb_format: RgbFormat,
+    /// JPEG quality 1-100 for `rgb_format = "jpg"` (BlenderProc: 95).
+    pub jpeg_quality: u8,
+    /// Also write float z-depth in mm as OpenEXR beside the 16-bit PNG.
+    pub depth_exr: bool,
+    /// Visibility tolerance of `mask_visib` and `visib_fract`, mm (BOP `delta`: 15).
+    pub visib_delta_mm: f64,
+    /// Output size `[width, height]` in pixels, overriding the camera's; the intrinsics are
+    /// scaled with it, so it must keep the camera's aspect ratio.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub image_size_px: Option<[u32; 2]>,
+}
+
+impl Default for Render {
+    fn default() -> Self {
+        Render {
+            samples_per_pixel: 4,
+            shadows: true,
+            ambient_occlusion: false,
+            rgb_format: RgbFormat::Png,
+            jpeg_quality: 95,
+            depth_exr: false,
+            visib_delta_mm: 15.0,
+            image_size_px: None,
+        }
+    }
+}

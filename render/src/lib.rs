@@ -9,3 +9,4 @@
 pub mod accel;
 pub mod camera;
 pub mod gbuffer;
+pub mod scene;

@@ -97,7 +97,7 @@ fn box_on_plane_depth_is_exact_at_pixel_centres() {
             model_to_world: Affine3A::IDENTITY,
         },
     ];
-    let accel = SceneAccel::build(&blases, instances);
+    let accel = SceneAccel::build(blases.iter().collect(), instances);
     let k = Intrinsics {
         fx: 580.0,
         fy: 575.0,

@@ -14,7 +14,7 @@ use super::Blas;
 /// One placed copy of a mesh.
 #[derive(Debug, Clone, Copy)]
 pub struct Instance {
-    /// Index of the mesh's [`Blas`] in the slice given to [`SceneAccel::build`].
+    /// Index of the mesh's [`Blas`] in the list given to [`SceneAccel::build`].
     pub blas: usize,
     /// Rigid model-to-world transform (mm). Must not scale: hits keep their `t` only then.
     pub model_to_world: Affine3A,
@@ -35,7 +35,7 @@ pub struct Hit {
 
 /// The instances of one scene over shared per-mesh BVHs.
 pub struct SceneAccel<'a> {
-    blases: &'a [Blas],
+    blases: Vec<&'a Blas>,
     instances: Vec<Instance>,
     world_to_model: Vec<Affine3A>,
     /// Instances in TLAS order (the TLAS's primitive ids index this).
@@ -45,7 +45,8 @@ pub struct SceneAccel<'a> {
 
 impl<'a> SceneAccel<'a> {
     /// Builds the top level over `instances` (about 0.1 ms for 20 instances).
-    pub fn build(blases: &'a [Blas], instances: Vec<Instance>) -> SceneAccel<'a> {
+    /// `blases` may mix run-wide BVHs (object models) and per-scene ones (the support surface).
+    pub fn build(blases: Vec<&'a Blas>, instances: Vec<Instance>) -> SceneAccel<'a> {
         let boxes: Vec<Aabb> = instances
             .iter()
             .map(|inst| transformed_aabb(&blases[inst.blas].bounds(), &inst.model_to_world))

@@ -23,8 +23,11 @@ pub mod geometry;
 pub mod io;
 pub mod mesh;
 pub mod model;
+pub mod models_info;
 pub mod preset;
 pub mod procedural;
+pub mod sampling;
+pub mod symmetry;
 
 pub use error::{Error, Result};
 pub use geometry::{Intrinsics, Pose, Quaternion};

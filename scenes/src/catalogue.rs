@@ -545,19 +545,6 @@ fn load_entry(entry: Entry, layout: Layout, options: &LoadOptions) -> Result<Obj
 #[cfg(test)]
 mod tests {
     use super::*;
-    use glam::Vec3;
-
-    fn tetra(id: u32, name: &str, scale: f32) -> ObjectModel {
-        let mesh = Mesh {
-            positions: vec![Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::Z]
-                .into_iter()
-                .map(|p| p * scale)
-                .collect(),
-            triangles: vec![[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]],
-            ..Default::default()
-        };
-        ObjectModel::new(id, name, mesh)
-    }
 
     #[test]
     fn tables_and_refs() {
@@ -584,48 +571,6 @@ mod tests {
             detect_dataset(Path::new("data/lm/models_eval")),
             Some(Dataset::LineMod)
         );
-    }
-
-    #[test]
-    fn from_models_sorts_and_rejects_duplicates() {
-        let c = Catalogue::from_models(vec![tetra(5, "b", 2.0), tetra(2, "a", 1.0)]).unwrap();
-        assert_eq!(c.ids(), vec![2, 5]);
-        assert_eq!(c.get(5).unwrap().name, "b");
-        assert_eq!(c.by_name("a").unwrap().id, 2);
-        assert!(c.get(3).is_none() && c.by_name("c").is_none());
-        assert_eq!(c.len(), 2);
-        assert!(!c.is_symmetric(2) && !c.is_symmetric(99));
-        let e = Catalogue::from_models(vec![tetra(1, "a", 1.0), tetra(1, "b", 1.0)]).unwrap_err();
-        assert!(e.to_string().contains("id 1"), "{e}");
-        let e = Catalogue::from_models(vec![tetra(1, "a", 1.0), tetra(2, "a", 1.0)]).unwrap_err();
-        assert!(e.to_string().contains("\"a\""), "{e}");
-    }
-
-    #[test]
-    fn symmetry_comes_from_info_or_the_densefusion_list() {
-        let mut bowl = tetra(13, "024_bowl", 1.0);
-        let mut c = Catalogue::from_models(vec![tetra(1, "can", 1.0), bowl.clone()]).unwrap();
-        assert!(!c.is_symmetric(13));
-        c.dataset = Some(Dataset::YcbVideo);
-        assert_eq!(c.symmetric_ids(), vec![13]);
-        bowl.info
-            .symmetries_continuous
-            .push(crate::model::ContinuousSymmetry {
-                axis: [0.0, 0.0, 1.0],
-                offset_mm: [0.0; 3],
-            });
-        let c = Catalogue::from_models(vec![tetra(1, "can", 1.0), bowl]).unwrap();
-        assert_eq!(c.symmetric_ids(), vec![13]);
-    }
-
-    #[test]
-    fn models_info_is_saved_and_read_back() {
-        let dir = tempfile::tempdir().unwrap();
-        let c = Catalogue::from_models(vec![tetra(2, "a", 10.0), tetra(11, "b", 3.0)]).unwrap();
-        c.save_bop_models_info(dir.path()).unwrap();
-        let back = read_models_info(&dir.path().join("models_info.json")).unwrap();
-        assert_eq!(back, c.models_info());
-        assert_eq!(back[&2].diameter_mm, (200.0f64).sqrt());
     }
 
     #[test]

@@ -9,4 +9,5 @@
 pub mod accel;
 pub mod camera;
 pub mod gbuffer;
+pub mod library;
 pub mod scene;

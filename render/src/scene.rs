@@ -55,7 +55,10 @@ pub struct Surface {
 pub enum LightShape {
     Point,
     /// A square emitter of side `size_mm`, facing along `normal` (soft shadows).
-    Area { size_mm: f32, normal: Vec3 },
+    Area {
+        size_mm: f32,
+        normal: Vec3,
+    },
 }
 
 /// A light source.

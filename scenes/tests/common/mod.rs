@@ -20,7 +20,9 @@ pub fn shared_dir() -> Option<PathBuf> {
 pub fn shared(sub: &str) -> Option<PathBuf> {
     let path = if sub == "meshes" || sub.starts_with("meshes/") {
         match std::env::var_os("PAM_MESHES") {
-            Some(m) => PathBuf::from(m).join(sub.trim_start_matches("meshes").trim_start_matches('/')),
+            Some(m) => {
+                PathBuf::from(m).join(sub.trim_start_matches("meshes").trim_start_matches('/'))
+            }
             None => shared_dir().map(|d| d.join(sub)).unwrap_or_default(),
         }
     } else {

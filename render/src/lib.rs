@@ -7,6 +7,7 @@
 //! Lengths are millimetres throughout: meshes, poses, depth.
 
 pub mod accel;
+pub mod annotate;
 pub mod camera;
 pub mod gbuffer;
 pub mod library;

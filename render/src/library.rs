@@ -41,11 +41,15 @@ impl ModelLibrary {
 
     /// Indices of the target models.
     pub fn targets(&self) -> Vec<usize> {
-        (0..self.models.len()).filter(|&i| self.models[i].is_target).collect()
+        (0..self.models.len())
+            .filter(|&i| self.models[i].is_target)
+            .collect()
     }
 
     /// Indices of the distractor models.
     pub fn distractors(&self) -> Vec<usize> {
-        (0..self.models.len()).filter(|&i| !self.models[i].is_target).collect()
+        (0..self.models.len())
+            .filter(|&i| !self.models[i].is_target)
+            .collect()
     }
 }

@@ -19,6 +19,7 @@
 pub mod bop;
 pub mod catalogue;
 pub mod error;
+pub mod export;
 pub mod geometry;
 pub mod io;
 pub mod mesh;
@@ -29,6 +30,7 @@ pub mod procedural;
 pub mod sampling;
 pub mod symmetry;
 
+pub use catalogue::Catalogue;
 pub use error::{Error, Result};
 pub use geometry::{Intrinsics, Pose, Quaternion};
 pub use mesh::{LoadOptions, Mesh};

@@ -38,6 +38,8 @@ pub struct SceneAccel<'a> {
     blases: Vec<&'a Blas>,
     instances: Vec<Instance>,
     world_to_model: Vec<Affine3A>,
+    /// World-space bounding box of each instance (mm).
+    world_bounds: Vec<Aabb>,
     /// Instances in TLAS order (the TLAS's primitive ids index this).
     order: Vec<u32>,
     tlas: CwBvh,
@@ -65,6 +67,7 @@ impl<'a> SceneAccel<'a> {
             blases,
             instances,
             world_to_model,
+            world_bounds: boxes,
             order,
             tlas,
         }
@@ -72,6 +75,11 @@ impl<'a> SceneAccel<'a> {
 
     pub fn instances(&self) -> &[Instance] {
         &self.instances
+    }
+
+    /// World-space bounding box of instance `i` (mm).
+    pub fn world_bounds(&self, i: usize) -> Aabb {
+        self.world_bounds[i]
     }
 
     fn to_model(&self, instance: usize, ray: &Ray) -> Ray {

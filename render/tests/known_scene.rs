@@ -6,64 +6,10 @@ use glam::{Affine3A, DMat3, DVec3, Vec3};
 use pam_render::accel::{Blas, Instance, SceneAccel};
 use pam_render::camera::{Camera, pose_to_affine};
 use pam_render::gbuffer::{GBuffer, NO_INSTANCE};
-use scenes::{Intrinsics, Mesh, Pose};
+use scenes::{Intrinsics, Pose};
 
-/// An axis-aligned box mesh centred at the origin with half-extents `h` (mm).
-fn box_mesh(h: Vec3) -> Mesh {
-    let mut positions = Vec::new();
-    for i in 0..8 {
-        positions.push(Vec3::new(
-            if i & 1 == 0 { -h.x } else { h.x },
-            if i & 2 == 0 { -h.y } else { h.y },
-            if i & 4 == 0 { -h.z } else { h.z },
-        ));
-    }
-    let quads = [
-        [0, 2, 3, 1],
-        [4, 5, 7, 6],
-        [0, 1, 5, 4],
-        [2, 6, 7, 3],
-        [0, 4, 6, 2],
-        [1, 3, 7, 5],
-    ];
-    let triangles = quads
-        .iter()
-        .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
-        .collect();
-    Mesh {
-        positions,
-        triangles,
-        ..Default::default()
-    }
-    .finish(std::path::Path::new("box"))
-    .unwrap()
-}
-
-/// A square plane in z = 0 of half-size `s` (mm).
-fn plane_mesh(s: f32) -> Mesh {
-    Mesh {
-        positions: vec![
-            Vec3::new(-s, -s, 0.0),
-            Vec3::new(s, -s, 0.0),
-            Vec3::new(s, s, 0.0),
-            Vec3::new(-s, s, 0.0),
-        ],
-        triangles: vec![[0, 1, 2], [0, 2, 3]],
-        ..Default::default()
-    }
-    .finish(std::path::Path::new("plane"))
-    .unwrap()
-}
-
-/// A world-to-camera pose looking from `eye` at `target` with world +Z up (OpenCV axes).
-fn look_at(eye: DVec3, target: DVec3) -> Pose {
-    let z = (target - eye).normalize();
-    let x = z.cross(DVec3::Z).normalize();
-    let y = z.cross(x);
-    // Rows of R_w2c are the camera axes in world coordinates.
-    let r = DMat3::from_cols(x, y, z).transpose();
-    Pose::new(r, -(r * eye))
-}
+mod common;
+use common::{box_mesh, look_at, plane_mesh};
 
 /// Ray-box slab test in f64: the entry parameter, if any.
 fn ray_box(o: DVec3, d: DVec3, lo: DVec3, hi: DVec3) -> Option<f64> {

@@ -11,4 +11,5 @@ pub mod annotate;
 pub mod camera;
 pub mod gbuffer;
 pub mod library;
+pub mod models;
 pub mod scene;

@@ -1,0 +1,163 @@
+//! One frame, end to end: G-buffer, shading, sensor effects, ground truth.
+//!
+//! Per view randomness (pixel samples, sensor noise) comes from streams keyed by (run seed,
+//! scene, view, purpose), so a frame is the same whether it is rendered in a full run, a
+//! shard or a resumed run, on any number of threads.
+
+use std::time::Instant;
+
+use glam::Vec3;
+use image::{ImageBuffer, RgbImage};
+use scenes::bop::DepthMm;
+use scenes::preset::Sensor;
+use scenes::Result;
+
+use crate::accel::{Blas, Instance, SceneAccel};
+use crate::annotate::{ObjectAnnotation, Target, annotate_view};
+use crate::camera::pose_to_affine;
+use crate::compose::rng;
+use crate::gbuffer::GBuffer;
+use crate::library::ModelLibrary;
+use crate::scene::{SceneLayout, ShadingInstance, View};
+use crate::sensor::{noisy_depth, noisy_rgb};
+use crate::shade::{ShadeSettings, shade_view, to_srgb8};
+
+/// Stream purposes of the frame pipeline (composition uses values below 100).
+pub mod purpose {
+    pub const SHADE: u64 = 100;
+    pub const DEPTH_NOISE: u64 = 101;
+    pub const RGB_NOISE: u64 = 102;
+}
+
+/// How frames are made.
+#[derive(Debug, Clone)]
+pub struct FrameSettings {
+    pub shade: ShadeSettings,
+    pub sensor: Sensor,
+}
+
+/// A rendered frame.
+pub struct Frame {
+    pub rgb: RgbImage,
+    /// Sensor depth in mm (0 = missing).
+    pub depth_mm: DepthMm,
+    /// One per annotated object, in the scene's object order.
+    pub annotations: Vec<ObjectAnnotation>,
+    /// Where the time went.
+    pub timings: FrameTimings,
+}
+
+/// Wall-clock seconds per stage of one frame.
+#[derive(Debug, Clone, Copy, Default, serde::Serialize)]
+pub struct FrameTimings {
+    pub gbuffer_s: f64,
+    pub shade_s: f64,
+    pub sensor_s: f64,
+    pub annotate_s: f64,
+}
+
+/// The per-scene part of the geometry: BVHs of the support surface and walls.
+pub struct SceneGeometry {
+    surface_blases: Vec<Blas>,
+}
+
+impl SceneGeometry {
+    pub fn new(layout: &SceneLayout) -> SceneGeometry {
+        SceneGeometry {
+            surface_blases: layout.surfaces.iter().map(|s| Blas::build(&s.mesh)).collect(),
+        }
+    }
+}
+
+/// A scene ready to trace: the accelerator and what the shader needs per instance (objects
+/// first, in layout order, then the surfaces).
+pub struct PreparedScene<'a> {
+    pub accel: SceneAccel<'a>,
+    pub instances: Vec<ShadingInstance<'a>>,
+    pub targets: Vec<Target>,
+}
+
+impl<'a> PreparedScene<'a> {
+    pub fn new(library: &'a ModelLibrary, layout: &'a SceneLayout, geometry: &'a SceneGeometry) -> Self {
+        let mut blases: Vec<&Blas> = library.models.iter().map(|m| &m.blas).collect();
+        let n_models = blases.len();
+        blases.extend(geometry.surface_blases.iter());
+        let mut instances = Vec::new();
+        let mut shading = Vec::new();
+        let mut targets = Vec::new();
+        for (i, o) in layout.objects.iter().enumerate() {
+            let m2w = pose_to_affine(&o.pose);
+            instances.push(Instance {
+                blas: o.model,
+                model_to_world: m2w,
+            });
+            shading.push(ShadingInstance {
+                mesh: &library.models[o.model].object.mesh,
+                model_to_world: m2w,
+                material: o.material,
+            });
+            if o.annotated {
+                targets.push(Target {
+                    instance: i,
+                    obj_id: library.models[o.model].object.id,
+                    model_to_world: o.pose,
+                });
+            }
+        }
+        for (j, s) in layout.surfaces.iter().enumerate() {
+            instances.push(Instance {
+                blas: n_models + j,
+                model_to_world: glam::Affine3A::IDENTITY,
+            });
+            shading.push(ShadingInstance {
+                mesh: &s.mesh,
+                model_to_world: glam::Affine3A::IDENTITY,
+                material: s.material,
+            });
+        }
+        PreparedScene {
+            accel: SceneAccel::build(blases, instances),
+            instances: shading,
+            targets,
+        }
+    }
+
+    /// Renders view `view_index` of scene `scene_index`.
+    pub fn render(
+        &self,
+        view: &View,
+        settings: &FrameSettings,
+        run_seed: u64,
+        scene_index: u64,
+        view_index: u64,
+    ) -> Result<Frame> {
+        let seed = |p| rng::hash(&[run_seed, scene_index, view_index, p]);
+        let camera = &view.camera;
+        let (w, h) = (camera.intrinsics.width, camera.intrinsics.height);
+        let mut timings = FrameTimings::default();
+        let mut clock = Instant::now();
+        let mut lap = || {
+            let t = clock.elapsed().as_secs_f64();
+            clock = Instant::now();
+            t
+        };
+        let g = GBuffer::trace(&self.accel, camera);
+        timings.gbuffer_s = lap();
+        let linear = shade_view(&self.accel, &self.instances, view, &g, &settings.shade, seed(purpose::SHADE))?;
+        timings.shade_s = lap();
+        let linear: Vec<Vec3> = noisy_rgb(&linear, w, h, &settings.sensor.rgb, seed(purpose::RGB_NOISE))?;
+        let rgb = to_srgb8(&linear, w, h);
+        let depth = noisy_depth(&g, &self.instances, camera, &settings.sensor.depth, seed(purpose::DEPTH_NOISE))?;
+        let depth_mm: DepthMm = ImageBuffer::from_raw(w, h, depth)
+            .ok_or_else(|| scenes::Error::Invalid("sensor depth has the wrong size".into()))?;
+        timings.sensor_s = lap();
+        let annotations = annotate_view(&self.accel, camera, &g, &depth_mm, &self.targets)?;
+        timings.annotate_s = lap();
+        Ok(Frame {
+            rgb,
+            depth_mm,
+            annotations,
+            timings,
+        })
+    }
+}

@@ -1,0 +1,228 @@
+//! `pam-render`: the dataset-generation CLI.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Args, Parser, Subcommand};
+use pam_render::bench::{BenchConfig, run_bench};
+use pam_render::job::{JobConfig, run_job};
+use pam_render::preview::{PreviewConfig, write_preview};
+use scenes::preset::Preset;
+
+const EXAMPLES: &str = "\
+Examples:
+  # 10 scenes of the built-in objects (no files needed), 5 views each, into datasets/demo
+  pam-render --preset builtin --out datasets/demo --scenes 10
+
+  # YCB-Video objects after BlenderProc's ycbv recipe, 4 machines, this is machine 2
+  pam-render --preset ycbv --models ../shared/meshes/ycbv --out /data/ycbv_pbr \\
+             --scenes 2000 --seed 7 --shard 2/4
+
+  # finish a run that was killed (same arguments plus --resume)
+  pam-render --preset builtin --out datasets/demo --scenes 10 --resume
+
+  # look at one frame: RGB | depth | masks in one PNG
+  pam-render preview --preset builtin --out preview.png
+
+  # speed: BVH build, primary Mrays/s, frames/s end to end (640x480, ycbv settings)
+  pam-render bench --json";
+
+/// Ray-traced BOP datasets of cluttered, occluded scenes (RGB, depth, amodal and visible
+/// masks, exact poses), on CPUs, reproducible from a seed.
+#[derive(Parser, Debug)]
+#[command(name = "pam-render", version, after_help = EXAMPLES, args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+    #[command(flatten)]
+    render: RenderArgs,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Render one frame and write RGB, colourised depth and a mask overlay side by side as PNG.
+    Preview(PreviewArgs),
+    /// Measure BVH build time, primary-ray throughput and end-to-end frames/s.
+    Bench(BenchArgs),
+}
+
+#[derive(Args, Debug, Clone)]
+struct SceneArgs {
+    /// A shipped preset (builtin, ycbv, lm) or a preset TOML file.
+    #[arg(long, default_value = "builtin")]
+    preset: String,
+    /// Models folder (BOP `models/` + models_info.json, or YCB-Video `<name>/textured.obj`);
+    /// needed by the ycbv, lm and folder object sets.
+    #[arg(long)]
+    models: Option<PathBuf>,
+    /// Run seed: every random choice flows from it.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Worker threads (default: all cores). The output does not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
+}
+
+#[derive(Args, Debug)]
+struct RenderArgs {
+    #[command(flatten)]
+    scene: SceneArgs,
+    /// Dataset root to write (camera.json, models/, the split folder).
+    #[arg(long, required = true)]
+    out: Option<PathBuf>,
+    /// Number of scenes in the dataset.
+    #[arg(long, default_value_t = 10)]
+    scenes: u32,
+    /// Views per scene (default: the preset's).
+    #[arg(long)]
+    views: Option<u32>,
+    /// Split folder name.
+    #[arg(long, default_value = "train_pbr")]
+    split: String,
+    /// Render only scenes I, I+N, I+2N, ... (0-based I), e.g. `--shard 3/8`.
+    #[arg(long, default_value = "0/1", value_parser = parse_shard)]
+    shard: (u32, u32),
+    /// Finish a killed run: frames already complete on disk are kept, the rest rendered.
+    #[arg(long)]
+    resume: bool,
+}
+
+#[derive(Args, Debug)]
+struct PreviewArgs {
+    #[command(flatten)]
+    scene: SceneArgs,
+    /// PNG file to write.
+    #[arg(long)]
+    out: PathBuf,
+    /// Scene index.
+    #[arg(long, default_value_t = 0)]
+    scene_index: u32,
+    /// View index within the scene.
+    #[arg(long, default_value_t = 0)]
+    view: u32,
+}
+
+#[derive(Args, Debug)]
+struct BenchArgs {
+    /// Preset to measure (default ycbv: 10 objects, 640x480; rendered at 1 spp with shadows).
+    #[arg(long, default_value = "ycbv")]
+    preset: String,
+    /// Models folder; without it the built-in objects stand in for the preset's set.
+    #[arg(long)]
+    models: Option<PathBuf>,
+    /// Frames rendered and written for the end-to-end figure.
+    #[arg(long, default_value_t = 20)]
+    frames: u32,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+fn parse_shard(s: &str) -> Result<(u32, u32), String> {
+    let (i, n) = s.split_once('/').ok_or_else(|| format!("{s:?}: expected I/N, e.g. 0/4"))?;
+    let i: u32 = i.trim().parse().map_err(|_| format!("{s:?}: I is not a number"))?;
+    let n: u32 = n.trim().parse().map_err(|_| format!("{s:?}: N is not a number"))?;
+    if n == 0 || i >= n {
+        return Err(format!("{s:?}: expected 0 <= I < N"));
+    }
+    Ok((i, n))
+}
+
+fn set_threads(threads: Option<usize>) -> Result<(), String> {
+    if let Some(t) = threads {
+        if t == 0 {
+            return Err("--threads must be at least 1".into());
+        }
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(t)
+            .build_global()
+            .map_err(|e| e.to_string())?;
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<(), String> {
+    match cli.command {
+        Some(Command::Preview(a)) => {
+            set_threads(a.scene.threads)?;
+            let preset = Preset::resolve(&a.scene.preset).map_err(|e| e.to_string())?;
+            let cfg = PreviewConfig {
+                preset,
+                models_dir: a.scene.models,
+                seed: a.scene.seed,
+                scene: a.scene_index,
+                view: a.view,
+            };
+            write_preview(&cfg, &a.out).map_err(|e| e.to_string())?;
+            println!("wrote {}", a.out.display());
+        }
+        Some(Command::Bench(a)) => {
+            set_threads(a.threads)?;
+            let preset = Preset::resolve(&a.preset).map_err(|e| e.to_string())?;
+            let cfg = BenchConfig {
+                preset,
+                models_dir: a.models,
+                frames: a.frames,
+            };
+            let report = run_bench(&cfg).map_err(|e| e.to_string())?;
+            if a.json {
+                println!("{}", serde_json::to_string(&report).map_err(|e| e.to_string())?);
+            } else {
+                print!("{}", report.table());
+            }
+        }
+        None => {
+            let a = cli.render;
+            set_threads(a.scene.threads)?;
+            let mut preset = Preset::resolve(&a.scene.preset).map_err(|e| e.to_string())?;
+            if let Some(v) = a.views {
+                preset.camera.views_per_scene = v;
+            }
+            let out = a.out.ok_or("--out DIR is required")?;
+            let cfg = JobConfig {
+                preset,
+                models_dir: a.scene.models,
+                out: out.clone(),
+                split: a.split,
+                scenes: a.scenes,
+                seed: a.scene.seed,
+                shard: a.shard,
+                resume: a.resume,
+                progress: true,
+            };
+            tracing::info!(
+                "rendering {} scenes (shard {}/{}) with preset {:?} into {}",
+                cfg.scenes,
+                cfg.shard.0,
+                cfg.shard.1,
+                cfg.preset.name,
+                out.display()
+            );
+            let summary = run_job(&cfg).map_err(|e| e.to_string())?;
+            print!("{}", summary.report());
+            println!("dataset: {} (split {})", out.display(), cfg.split);
+        }
+    }
+    Ok(())
+}

@@ -11,3 +11,5 @@ pub mod camera;
 pub mod gbuffer;
 pub mod library;
 pub mod scene;
+pub mod sensor;
+pub mod shade;

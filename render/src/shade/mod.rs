@@ -1,0 +1,269 @@
+//! RGB shading of one view: Lambert plus a Blinn-Phong highlight under point and area lights,
+//! shadow rays, an ambient term with optional ambient occlusion, and supersampling.
+//!
+//! Entry points: [`shade_view`] (linear RGB per pixel) and [`tonemap::to_srgb8`] (8-bit
+//! sRGB). Sample 0 of every pixel reuses the G-buffer's centre hit, so at one sample per pixel
+//! a view costs its primary rays (already traced for depth and masks) plus one shadow ray per
+//! light per pixel (more for area lights with [`ShadeSettings::area_light_samples`] > 1) plus
+//! the AO rays if enabled. Further samples are stratified jittered positions inside the pixel.
+//! Every random number comes from a hash of (seed, pixel, sample) ([`sampler`]), so the image
+//! is identical for any thread count.
+//!
+//! Units: mm; light falloff and intensity as documented on [`crate::scene::Light`]: linear 1
+//! is full scale, which [`tonemap::to_srgb8`] maps to byte 255.
+
+pub mod ao;
+pub mod lights;
+pub mod material;
+pub mod sampler;
+pub mod tonemap;
+
+use glam::Vec3;
+use obvhs::ray::Ray;
+use rayon::prelude::*;
+use scenes::{Error, Result};
+
+use crate::accel::{Hit, SceneAccel};
+use crate::gbuffer::{GBuffer, shading_normal};
+use crate::scene::{ShadingInstance, View};
+use lights::{LightStrata, SurfacePoint};
+use material::Brdf;
+use sampler::{Sampler, hash3, stratified};
+
+pub use tonemap::to_srgb8;
+
+/// How a view is shaded.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ShadeSettings {
+    /// Rays per pixel; sample 0 is the G-buffer's centre ray. 0 is treated as 1.
+    pub samples_per_pixel: u32,
+    /// Trace shadow rays towards the lights (otherwise every light reaches every point).
+    pub shadows: bool,
+    /// Darken the ambient term by ambient occlusion.
+    pub ambient_occlusion: bool,
+    /// AO rays per pixel sample.
+    pub ao_rays: u32,
+    /// Length of AO rays, mm: occluders farther than this do not darken.
+    pub ao_distance_mm: f32,
+    /// Shadow rays per area light per pixel sample (point lights always take one).
+    pub area_light_samples: u32,
+    /// Linear gain on the whole image (before any sensor effects), >= 0.
+    pub exposure: f32,
+    /// Linear colour of pixels that hit nothing; `None` uses the view's ambient colour.
+    pub background: Option<Vec3>,
+    /// sRGB albedo of meshes that have neither texture nor vertex colours.
+    pub flat_colour: [u8; 3],
+}
+
+impl Default for ShadeSettings {
+    fn default() -> Self {
+        ShadeSettings {
+            samples_per_pixel: 1,
+            shadows: true,
+            ambient_occlusion: false,
+            ao_rays: 4,
+            ao_distance_mm: 60.0,
+            area_light_samples: 1,
+            exposure: 1.0,
+            background: None,
+            flat_colour: [180, 180, 180],
+        }
+    }
+}
+
+impl ShadeSettings {
+    /// The settings a preset's `[render]` table asks for; the rest keep their defaults.
+    pub fn from_preset(render: &scenes::preset::Render) -> Self {
+        ShadeSettings {
+            samples_per_pixel: render.samples_per_pixel.max(1),
+            shadows: render.shadows,
+            ambient_occlusion: render.ambient_occlusion,
+            ..Default::default()
+        }
+    }
+
+    fn validate(&self) -> Result<()> {
+        if !(self.exposure.is_finite() && self.exposure >= 0.0) {
+            return Err(Error::Invalid(format!(
+                "shading exposure must be finite and >= 0, got {}",
+                self.exposure
+            )));
+        }
+        if self.ambient_occlusion && !(self.ao_distance_mm.is_finite() && self.ao_distance_mm > 0.0)
+        {
+            return Err(Error::Invalid(format!(
+                "ambient-occlusion distance must be a positive number of mm, got {}",
+                self.ao_distance_mm
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// Everything one pixel's shading reads.
+struct Context<'a> {
+    accel: &'a SceneAccel<'a>,
+    instances: &'a [ShadingInstance<'a>],
+    view: &'a View,
+    settings: &'a ShadeSettings,
+    background: Vec3,
+    seed: u64,
+}
+
+/// Shades every pixel of `view`: linear RGB, row-major, `gbuffer.width * gbuffer.height`
+/// values. `gbuffer` must come from [`GBuffer::trace`] with `view.camera` on `accel`, and
+/// `instances[i]` must describe the accelerator's instance `i`. Deterministic from `seed`
+/// for any thread count. Errors name a size mismatch or an unusable setting.
+pub fn shade_view(
+    accel: &SceneAccel,
+    instances: &[ShadingInstance],
+    view: &View,
+    gbuffer: &GBuffer,
+    settings: &ShadeSettings,
+    seed: u64,
+) -> Result<Vec<Vec3>> {
+    settings.validate()?;
+    let k = &view.camera.intrinsics;
+    let (w, h) = (gbuffer.width, gbuffer.height);
+    if (k.width, k.height) != (w, h) || gbuffer.hits.len() != w as usize * h as usize {
+        return Err(Error::Invalid(format!(
+            "G-buffer of {w}x{h} ({} hits) does not match the view's {}x{} camera",
+            gbuffer.hits.len(),
+            k.width,
+            k.height
+        )));
+    }
+    if instances.len() != accel.instances().len() {
+        return Err(Error::Invalid(format!(
+            "{} shading instances for a scene of {} instances",
+            instances.len(),
+            accel.instances().len()
+        )));
+    }
+    let ctx = Context {
+        accel,
+        instances,
+        view,
+        settings,
+        background: settings.background.unwrap_or(view.ambient),
+        seed,
+    };
+    let c2w = view.camera.camera_to_world();
+    let mut out = vec![Vec3::ZERO; gbuffer.hits.len()];
+    if w == 0 {
+        return Ok(out);
+    }
+    out.par_chunks_mut(w as usize)
+        .enumerate()
+        .for_each(|(v, row)| {
+            for (u, px) in row.iter_mut().enumerate() {
+                *px = shade_pixel(&ctx, gbuffer, &c2w, u as u32, v as u32);
+            }
+        });
+    Ok(out)
+}
+
+fn shade_pixel(ctx: &Context, g: &GBuffer, c2w: &glam::Affine3A, u: u32, v: u32) -> Vec3 {
+    let i = g.index(u, v);
+    let spp = ctx.settings.samples_per_pixel.max(1);
+    let camera = &ctx.view.camera;
+    // One word per pixel decorrelates the light and AO strata of neighbouring pixels.
+    let rotation = hash3(ctx.seed, i as u64, u64::MAX);
+    let mut sum = Vec3::ZERO;
+    for s in 0..spp {
+        let mut sampler = Sampler::new(ctx.seed, i as u64, s as u64);
+        let (ray, hit) = if s == 0 {
+            (camera.ray(c2w, u as f64, v as f64), g.hits[i])
+        } else {
+            let o = stratified(s - 1, spp - 1, sampler.next_2d()) - 0.5;
+            let ray = camera.ray(c2w, u as f64 + o.x as f64, v as f64 + o.y as f64);
+            (ray, ctx.accel.closest(&ray))
+        };
+        let strata = LightStrata {
+            sample: s,
+            samples: spp,
+            per_sample: ctx.settings.area_light_samples.max(1),
+            rotation,
+        };
+        sum += shade_hit(ctx, &ray, hit, &strata, &mut sampler);
+    }
+    sum * (ctx.settings.exposure / spp as f32)
+}
+
+/// The radiance along `ray`, whose closest hit is `hit`.
+fn shade_hit(
+    ctx: &Context,
+    ray: &Ray,
+    hit: Option<Hit>,
+    strata: &LightStrata,
+    sampler: &mut Sampler,
+) -> Vec3 {
+    let Some(hit) = hit else {
+        return ctx.background;
+    };
+    let Some(inst) = ctx.instances.get(hit.instance as usize) else {
+        return ctx.background;
+    };
+    let mesh = inst.mesh;
+    let Some(tri) = mesh.triangles.get(hit.triangle as usize) else {
+        return ctx.background;
+    };
+    let [p0, p1, p2] = tri.map(|i| mesh.positions[i as usize]);
+    let dir = Vec3::from(ray.direction);
+    let mut ng = inst
+        .model_to_world
+        .transform_vector3((p1 - p0).cross(p2 - p0))
+        .normalize_or_zero();
+    if ng.dot(dir) > 0.0 {
+        ng = -ng;
+    }
+    let mut ns = if mesh.normals.len() == mesh.positions.len() {
+        shading_normal(mesh, &hit, &inst.model_to_world, dir)
+    } else {
+        ng
+    };
+    if ns == Vec3::ZERO {
+        ns = ng;
+    }
+    let p = Vec3::from(ray.origin) + dir * hit.t;
+    // Offset secondary rays along the geometric normal by more than the hit's rounding error,
+    // which grows with the coordinates and the ray length (f32 has 24 bits).
+    let eps = 0.01 + 2.0e-5 * (p.abs().max_element() + hit.t * dir.length());
+    let point = SurfacePoint {
+        origin: p + ng * eps,
+        geometric: ng,
+        shading: ns,
+        view: -dir.normalize_or_zero(),
+    };
+    let albedo = material::albedo(
+        mesh,
+        hit.triangle as usize,
+        hit.uv.x,
+        hit.uv.y,
+        ctx.settings.flat_colour,
+        &inst.material,
+    );
+    let brdf = Brdf::new(albedo, &inst.material);
+    let ao = if ctx.settings.ambient_occlusion {
+        ao::ambient_occlusion(
+            ctx.accel,
+            &point,
+            ctx.settings.ao_rays,
+            ctx.settings.ao_distance_mm,
+            strata,
+            sampler,
+        )
+    } else {
+        1.0
+    };
+    let direct = lights::direct(
+        ctx.accel,
+        &ctx.view.lights,
+        &point,
+        &brdf,
+        ctx.settings.shadows,
+        strata,
+        sampler,
+    );
+    albedo * ctx.view.ambient * ao + direct
+}

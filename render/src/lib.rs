@@ -13,3 +13,5 @@ pub mod gbuffer;
 pub mod library;
 pub mod models;
 pub mod scene;
+pub mod sensor;
+pub mod shade;

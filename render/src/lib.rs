@@ -8,6 +8,7 @@
 
 pub mod accel;
 pub mod camera;
+pub mod compose;
 pub mod gbuffer;
 pub mod library;
 pub mod scene;

@@ -9,6 +9,7 @@
 pub mod accel;
 pub mod annotate;
 pub mod camera;
+pub mod compose;
 pub mod gbuffer;
 pub mod library;
 pub mod models;

@@ -6,9 +6,12 @@
 
 use std::time::Instant;
 
-use scenes::bop::{CameraEntry, DatasetCamera, FrameAnnotations, FrameImages, RgbFormat, SplitWriter, WriterOptions};
-use scenes::preset::{ObjectSet, Preset, RgbFormat as PresetRgb};
 use scenes::Result;
+use scenes::bop::{
+    CameraEntry, DatasetCamera, FrameAnnotations, FrameImages, RgbFormat, SplitWriter,
+    WriterOptions,
+};
+use scenes::preset::{ObjectSet, Preset, RgbFormat as PresetRgb};
 use serde::Serialize;
 
 use crate::compose::Composer;
@@ -86,7 +89,10 @@ impl BenchReport {
 /// Runs the benchmark.
 pub fn run_bench(cfg: &BenchConfig) -> Result<BenchReport> {
     let mut preset = cfg.preset.clone();
-    let mut models_name = cfg.models_dir.as_ref().map_or("builtin".to_string(), |d| d.display().to_string());
+    let mut models_name = cfg
+        .models_dir
+        .as_ref()
+        .map_or("builtin".to_string(), |d| d.display().to_string());
     if cfg.models_dir.is_none() && preset.objects.set != ObjectSet::Builtin {
         preset.objects.set = ObjectSet::Builtin;
         preset.objects.select.clear();
@@ -118,7 +124,12 @@ pub fn run_bench(cfg: &BenchConfig) -> Result<BenchReport> {
         },
         ..Default::default()
     };
-    let mut writer = SplitWriter::create(&tmp, "bench", DatasetCamera::from_intrinsics(&k, preset.camera.depth_scale), options)?;
+    let mut writer = SplitWriter::create(
+        &tmp,
+        "bench",
+        DatasetCamera::from_intrinsics(&k, preset.camera.depth_scale),
+        options,
+    )?;
 
     let (mut compose_s, mut write_s, mut n_scenes) = (0.0, 0.0, 0u32);
     let (mut objects, mut triangles) = (0usize, 0usize);
@@ -133,7 +144,11 @@ pub fn run_bench(cfg: &BenchConfig) -> Result<BenchReport> {
         let prepared = PreparedScene::new(&library, &layout, &geometry);
         compose_s += t.elapsed().as_secs_f64();
         objects += layout.objects.len();
-        triangles += layout.objects.iter().map(|o| library.models[o.model].blas.triangle_count()).sum::<usize>();
+        triangles += layout
+            .objects
+            .iter()
+            .map(|o| library.models[o.model].blas.triangle_count())
+            .sum::<usize>();
         if n_scenes == 0 {
             primary_mrays_per_s = primary_rays(&prepared, &layout.views[0].camera);
         }
@@ -147,7 +162,11 @@ pub fn run_bench(cfg: &BenchConfig) -> Result<BenchReport> {
             stage.annotate_s += frame.timings.annotate_s;
             let t = Instant::now();
             let masks: Vec<_> = frame.annotations.iter().map(|a| a.mask.clone()).collect();
-            let masks_visib: Vec<_> = frame.annotations.iter().map(|a| a.mask_visib.clone()).collect();
+            let masks_visib: Vec<_> = frame
+                .annotations
+                .iter()
+                .map(|a| a.mask_visib.clone())
+                .collect();
             let mut camera = CameraEntry::new(&k, preset.camera.depth_scale);
             camera.cam_w2c = Some(view.camera.world_to_camera);
             writer.write_frame(

@@ -8,9 +8,9 @@ use std::time::Instant;
 
 use glam::Vec3;
 use image::{ImageBuffer, RgbImage};
+use scenes::Result;
 use scenes::bop::DepthMm;
 use scenes::preset::Sensor;
-use scenes::Result;
 
 use crate::accel::{Blas, Instance, SceneAccel};
 use crate::annotate::{ObjectAnnotation, Target, annotate_view};
@@ -64,7 +64,11 @@ pub struct SceneGeometry {
 impl SceneGeometry {
     pub fn new(layout: &SceneLayout) -> SceneGeometry {
         SceneGeometry {
-            surface_blases: layout.surfaces.iter().map(|s| Blas::build(&s.mesh)).collect(),
+            surface_blases: layout
+                .surfaces
+                .iter()
+                .map(|s| Blas::build(&s.mesh))
+                .collect(),
         }
     }
 }
@@ -78,7 +82,11 @@ pub struct PreparedScene<'a> {
 }
 
 impl<'a> PreparedScene<'a> {
-    pub fn new(library: &'a ModelLibrary, layout: &'a SceneLayout, geometry: &'a SceneGeometry) -> Self {
+    pub fn new(
+        library: &'a ModelLibrary,
+        layout: &'a SceneLayout,
+        geometry: &'a SceneGeometry,
+    ) -> Self {
         let mut blases: Vec<&Blas> = library.models.iter().map(|m| &m.blas).collect();
         let n_models = blases.len();
         blases.extend(geometry.surface_blases.iter());
@@ -143,11 +151,30 @@ impl<'a> PreparedScene<'a> {
         };
         let g = GBuffer::trace(&self.accel, camera);
         timings.gbuffer_s = lap();
-        let linear = shade_view(&self.accel, &self.instances, view, &g, &settings.shade, seed(purpose::SHADE))?;
+        let linear = shade_view(
+            &self.accel,
+            &self.instances,
+            view,
+            &g,
+            &settings.shade,
+            seed(purpose::SHADE),
+        )?;
         timings.shade_s = lap();
-        let linear: Vec<Vec3> = noisy_rgb(&linear, w, h, &settings.sensor.rgb, seed(purpose::RGB_NOISE))?;
+        let linear: Vec<Vec3> = noisy_rgb(
+            &linear,
+            w,
+            h,
+            &settings.sensor.rgb,
+            seed(purpose::RGB_NOISE),
+        )?;
         let rgb = to_srgb8(&linear, w, h);
-        let depth = noisy_depth(&g, &self.instances, camera, &settings.sensor.depth, seed(purpose::DEPTH_NOISE))?;
+        let depth = noisy_depth(
+            &g,
+            &self.instances,
+            camera,
+            &settings.sensor.depth,
+            seed(purpose::DEPTH_NOISE),
+        )?;
         let depth_mm: DepthMm = ImageBuffer::from_raw(w, h, depth)
             .ok_or_else(|| scenes::Error::Invalid("sensor depth has the wrong size".into()))?;
         timings.sensor_s = lap();

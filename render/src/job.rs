@@ -10,7 +10,10 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressStyle};
-use scenes::bop::{CameraEntry, DatasetCamera, FrameAnnotations, FrameImages, RgbFormat, SplitWriter, WriterOptions};
+use scenes::bop::{
+    CameraEntry, DatasetCamera, FrameAnnotations, FrameImages, RgbFormat, SplitWriter,
+    WriterOptions,
+};
 use scenes::preset::{Preset, RgbFormat as PresetRgb};
 use scenes::{Error, Result};
 use serde::{Deserialize, Serialize};
@@ -56,7 +59,11 @@ pub struct JobSummary {
 
 impl JobSummary {
     pub fn frames_per_second(&self) -> f64 {
-        if self.seconds > 0.0 { self.frames_rendered as f64 / self.seconds } else { 0.0 }
+        if self.seconds > 0.0 {
+            self.frames_rendered as f64 / self.seconds
+        } else {
+            0.0
+        }
     }
 
     /// A few human-readable lines.
@@ -71,10 +78,20 @@ impl JobSummary {
             self.frames_per_second(),
             self.annotations
         );
-        let max = self.visib_fract_histogram.iter().copied().max().unwrap_or(0).max(1);
+        let max = self
+            .visib_fract_histogram
+            .iter()
+            .copied()
+            .max()
+            .unwrap_or(0)
+            .max(1);
         for (i, &n) in self.visib_fract_histogram.iter().enumerate() {
             let bar = "#".repeat(((n * 40) / max) as usize);
-            s += &format!("  {:.1}-{:.1} {n:>7} {bar}\n", i as f64 / 10.0, (i + 1) as f64 / 10.0);
+            s += &format!(
+                "  {:.1}-{:.1} {n:>7} {bar}\n",
+                i as f64 / 10.0,
+                (i + 1) as f64 / 10.0
+            );
         }
         s
     }
@@ -106,7 +123,11 @@ pub fn run_job(cfg: &JobConfig) -> Result<JobSummary> {
     let preset = &cfg.preset;
     preset.validate()?;
     let run_models = load_run_models(preset, cfg.models_dir.as_deref())?;
-    let objects: Vec<(u32, String)> = run_models.targets.iter().map(|m| (m.id, m.name.clone())).collect();
+    let objects: Vec<(u32, String)> = run_models
+        .targets
+        .iter()
+        .map(|m| (m.id, m.name.clone()))
+        .collect();
     check_manifest(cfg, objects)?;
 
     // The dataset is self-contained: its models folder is written once (models_info.json
@@ -169,7 +190,11 @@ pub fn run_job(cfg: &JobConfig) -> Result<JobSummary> {
             let view = &layout.views[v as usize];
             let frame = prepared.render(view, &settings, cfg.seed, scene as u64, v as u64)?;
             let masks: Vec<_> = frame.annotations.iter().map(|a| a.mask.clone()).collect();
-            let masks_visib: Vec<_> = frame.annotations.iter().map(|a| a.mask_visib.clone()).collect();
+            let masks_visib: Vec<_> = frame
+                .annotations
+                .iter()
+                .map(|a| a.mask_visib.clone())
+                .collect();
             for a in &frame.annotations {
                 let bin = ((a.info.visib_fract * 10.0) as usize).min(9);
                 summary.visib_fract_histogram[bin] += 1;
@@ -223,7 +248,8 @@ fn check_manifest(cfg: &JobConfig, objects: Vec<(u32, String)>) -> Result<()> {
         }
         return Ok(());
     }
-    let text = serde_json::to_string_pretty(&manifest).map_err(|e| Error::Invalid(e.to_string()))?;
+    let text =
+        serde_json::to_string_pretty(&manifest).map_err(|e| Error::Invalid(e.to_string()))?;
     scenes::io::write_atomic(&path, text.as_bytes())
 }
 
@@ -233,9 +259,11 @@ fn progress_bar(show: bool, len: u64) -> ProgressBar {
     }
     let bar = ProgressBar::new(len);
     bar.set_style(
-        ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} frames, {per_sec}, ETA {eta}")
-            .expect("valid template")
-            .progress_chars("=> "),
+        ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:40}] {pos}/{len} frames, {per_sec}, ETA {eta}",
+        )
+        .expect("valid template")
+        .progress_chars("=> "),
     );
     bar
 }

@@ -8,11 +8,15 @@
 
 pub mod accel;
 pub mod annotate;
+pub mod bench;
 pub mod camera;
 pub mod compose;
+pub mod frame;
 pub mod gbuffer;
+pub mod job;
 pub mod library;
 pub mod models;
+pub mod preview;
 pub mod scene;
 pub mod sensor;
 pub mod shade;

@@ -122,9 +122,17 @@ struct BenchArgs {
 }
 
 fn parse_shard(s: &str) -> Result<(u32, u32), String> {
-    let (i, n) = s.split_once('/').ok_or_else(|| format!("{s:?}: expected I/N, e.g. 0/4"))?;
-    let i: u32 = i.trim().parse().map_err(|_| format!("{s:?}: I is not a number"))?;
-    let n: u32 = n.trim().parse().map_err(|_| format!("{s:?}: N is not a number"))?;
+    let (i, n) = s
+        .split_once('/')
+        .ok_or_else(|| format!("{s:?}: expected I/N, e.g. 0/4"))?;
+    let i: u32 = i
+        .trim()
+        .parse()
+        .map_err(|_| format!("{s:?}: I is not a number"))?;
+    let n: u32 = n
+        .trim()
+        .parse()
+        .map_err(|_| format!("{s:?}: N is not a number"))?;
     if n == 0 || i >= n {
         return Err(format!("{s:?}: expected 0 <= I < N"));
     }
@@ -187,7 +195,10 @@ fn run(cli: Cli) -> Result<(), String> {
             };
             let report = run_bench(&cfg).map_err(|e| e.to_string())?;
             if a.json {
-                println!("{}", serde_json::to_string(&report).map_err(|e| e.to_string())?);
+                println!(
+                    "{}",
+                    serde_json::to_string(&report).map_err(|e| e.to_string())?
+                );
             } else {
                 print!("{}", report.table());
             }

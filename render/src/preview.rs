@@ -42,7 +42,13 @@ pub fn render_single_frame(cfg: &PreviewConfig) -> Result<Frame> {
         shade: ShadeSettings::from_preset(&preset.render),
         sensor: preset.sensor.clone(),
     };
-    prepared.render(&layout.views[cfg.view as usize], &settings, cfg.seed, cfg.scene as u64, cfg.view as u64)
+    prepared.render(
+        &layout.views[cfg.view as usize],
+        &settings,
+        cfg.seed,
+        cfg.scene as u64,
+        cfg.view as u64,
+    )
 }
 
 /// Renders the frame and writes the three panels as one PNG.
@@ -51,7 +57,10 @@ pub fn write_preview(cfg: &PreviewConfig, out: &Path) -> Result<()> {
     let sheet = contact_sheet(&frame);
     let mut bytes = Vec::new();
     sheet
-        .write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
+        .write_to(
+            &mut std::io::Cursor::new(&mut bytes),
+            image::ImageFormat::Png,
+        )
         .map_err(|e| Error::Invalid(format!("encoding the preview: {e}")))?;
     scenes::io::write_atomic(out, &bytes)
 }
@@ -60,7 +69,12 @@ pub fn write_preview(cfg: &PreviewConfig, out: &Path) -> Result<()> {
 pub fn contact_sheet(frame: &Frame) -> RgbImage {
     let (w, h) = frame.rgb.dimensions();
     let mut sheet = RgbImage::new(3 * w, h);
-    let valid: Vec<f32> = frame.depth_mm.pixels().map(|p| p[0]).filter(|&d| d > 0.0).collect();
+    let valid: Vec<f32> = frame
+        .depth_mm
+        .pixels()
+        .map(|p| p[0])
+        .filter(|&d| d > 0.0)
+        .collect();
     let lo = valid.iter().copied().fold(f32::INFINITY, f32::min);
     let hi = valid.iter().copied().fold(f32::NEG_INFINITY, f32::max);
     for y in 0..h {
@@ -88,10 +102,19 @@ pub fn contact_sheet(frame: &Frame) -> RgbImage {
                 }
                 // The amodal outline: silhouette pixels with a background 4-neighbour.
                 let inside = |xx: i64, yy: i64| {
-                    xx >= 0 && yy >= 0 && xx < w as i64 && yy < h as i64 && a.mask.get_pixel(xx as u32, yy as u32)[0] > 0
+                    xx >= 0
+                        && yy >= 0
+                        && xx < w as i64
+                        && yy < h as i64
+                        && a.mask.get_pixel(xx as u32, yy as u32)[0] > 0
                 };
                 let (xi, yi) = (x as i64, y as i64);
-                if inside(xi, yi) && !(inside(xi - 1, yi) && inside(xi + 1, yi) && inside(xi, yi - 1) && inside(xi, yi + 1)) {
+                if inside(xi, yi)
+                    && !(inside(xi - 1, yi)
+                        && inside(xi + 1, yi)
+                        && inside(xi, yi - 1)
+                        && inside(xi, yi + 1))
+                {
                     sheet.put_pixel(2 * w + x, y, Rgb(col));
                 }
             }
@@ -103,8 +126,16 @@ pub fn contact_sheet(frame: &Frame) -> RgbImage {
 /// A perceptually ordered blue-to-yellow ramp for depth (near = bright).
 fn colormap(t: f32) -> Rgb<u8> {
     let t = t.clamp(0.0, 1.0);
-    let stops = [[48.0, 18.0, 59.0], [33.0, 145.0, 140.0], [253.0, 231.0, 37.0]];
-    let (a, b, f) = if t < 0.5 { (stops[0], stops[1], t * 2.0) } else { (stops[1], stops[2], t * 2.0 - 1.0) };
+    let stops = [
+        [48.0, 18.0, 59.0],
+        [33.0, 145.0, 140.0],
+        [253.0, 231.0, 37.0],
+    ];
+    let (a, b, f) = if t < 0.5 {
+        (stops[0], stops[1], t * 2.0)
+    } else {
+        (stops[1], stops[2], t * 2.0 - 1.0)
+    };
     Rgb([0, 1, 2].map(|k| (a[k] + (b[k] - a[k]) * f) as u8))
 }
 

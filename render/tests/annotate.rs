@@ -14,7 +14,7 @@ use common::{box_mesh, look_at};
 
 #[test]
 fn occluded_and_truncated_objects_get_bop_gt_info() {
-    let blases = vec![Blas::build(&box_mesh(Vec3::splat(30.0)))];
+    let blases = [Blas::build(&box_mesh(Vec3::splat(30.0)))];
     // Box 0 in front, box 1 behind it and half hidden; box 2 cut by the right image border.
     let poses = [
         Pose::new(DMat3::IDENTITY, DVec3::new(0.0, 0.0, 0.0)),
@@ -57,7 +57,10 @@ fn occluded_and_truncated_objects_get_bop_gt_info() {
     for (i, a) in ann.iter().enumerate() {
         // Visible pixels are a subset of the amodal mask.
         for (m, v) in a.mask.pixels().zip(a.mask_visib.pixels()) {
-            assert!(v[0] == 0 || m[0] == 255, "object {i}: visible pixel outside its mask");
+            assert!(
+                v[0] == 0 || m[0] == 255,
+                "object {i}: visible pixel outside its mask"
+            );
         }
         // The pose is model-to-camera.
         let c = a.gt.pose.transform_point(DVec3::ZERO);
@@ -72,16 +75,33 @@ fn occluded_and_truncated_objects_get_bop_gt_info() {
     assert!(back.visib_fract > 0.2 && back.visib_fract < 0.9, "{back:?}");
     let cut = &ann[2].info;
     let in_image = ann[2].mask.pixels().filter(|p| p[0] == 255).count() as u64;
-    assert!(cut.px_count_all > in_image, "{cut:?}, {in_image} in the image");
+    assert!(
+        cut.px_count_all > in_image,
+        "{cut:?}, {in_image} in the image"
+    );
     // bbox_obj runs past the right border; bbox_visib stops at it.
-    assert!(cut.bbox_obj[0] + cut.bbox_obj[2] > k.width as i32 - 1, "{cut:?}");
-    assert_eq!(cut.bbox_visib[0] + cut.bbox_visib[2], k.width as i32 - 1, "{cut:?}");
+    assert!(
+        cut.bbox_obj[0] + cut.bbox_obj[2] > k.width as i32 - 1,
+        "{cut:?}"
+    );
+    assert_eq!(
+        cut.bbox_visib[0] + cut.bbox_visib[2],
+        k.width as i32 - 1,
+        "{cut:?}"
+    );
     // The cube's silhouette: its top face (60 mm at 720 mm) plus its left face, a trapezoid
     // from x = 230 mm at depth 720 to depth 780.
     let top = (60.0f64 * 500.0 / 720.0).powi(2);
     let side_w = 500.0 * 230.0 * (1.0 / 720.0 - 1.0 / 780.0);
     let side = side_w * (60.0 * 500.0 / 720.0 + 60.0 * 500.0 / 780.0) / 2.0;
     let area = top + side;
-    assert!((cut.px_count_all as f64 - area).abs() < 0.02 * area, "{cut:?} vs {area}");
-    assert_eq!(cut.bbox_obj[0], (159.5f64 + 500.0 * 230.0 / 780.0).ceil() as i32, "{cut:?}");
+    assert!(
+        (cut.px_count_all as f64 - area).abs() < 0.02 * area,
+        "{cut:?} vs {area}"
+    );
+    assert_eq!(
+        cut.bbox_obj[0],
+        (159.5f64 + 500.0 * 230.0 / 780.0).ceil() as i32,
+        "{cut:?}"
+    );
 }

@@ -60,4 +60,3 @@ pub fn look_at(eye: DVec3, target: DVec3) -> Pose {
     let r = DMat3::from_cols(x, y, z).transpose();
     Pose::new(r, -(r * eye))
 }
-

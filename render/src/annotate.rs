@@ -11,7 +11,7 @@ use glam::Vec3A;
 use image::GrayImage;
 use rayon::prelude::*;
 use scenes::Pose;
-use scenes::bop::{DepthMm, GtEntry, GtInfo};
+use scenes::bop::{DepthMm, GtEntry, GtInfo, bbox_xywh, visib_fract};
 
 use crate::accel::SceneAccel;
 use crate::camera::Camera;
@@ -46,16 +46,61 @@ pub fn annotate_view(
     targets: &[Target],
 ) -> scenes::Result<Vec<ObjectAnnotation>> {
     let (w, h) = (gbuffer.width, gbuffer.height);
+    if sensor_depth_mm.dimensions() != (w, h) {
+        return Err(scenes::Error::Invalid(format!(
+            "annotate: sensor depth is {:?}, the G-buffer {w}x{h}",
+            sensor_depth_mm.dimensions()
+        )));
+    }
+    // All visible masks in one pass over the instance ids.
+    let mut slot = vec![usize::MAX; accel.instances().len()];
+    for (j, t) in targets.iter().enumerate() {
+        slot[t.instance] = j;
+    }
+    let mut visib: Vec<Vec<u32>> = vec![Vec::new(); targets.len()];
+    for (i, &inst) in gbuffer.instance.iter().enumerate() {
+        if let Some(&j) = slot.get(inst as usize).filter(|&&j| j != usize::MAX) {
+            visib[j].push(i as u32);
+        }
+    }
     targets
         .par_iter()
-        .map(|t| {
-            let canvas = silhouette_on_canvas(accel, camera, t.instance);
-            let mask = GrayImage::from_fn(w, h, |x, y| canvas.get_pixel(x + w, y + h).to_owned());
-            let mask_visib = GrayImage::from_fn(w, h, |x, y| {
-                let inst = gbuffer.instance[gbuffer.index(x, y)];
-                image::Luma([if inst as usize == t.instance { 255 } else { 0 }])
-            });
-            let info = GtInfo::compute(&canvas, (w, h), &mask_visib, sensor_depth_mm)?;
+        .zip(visib.par_iter())
+        .map(|(t, visible)| {
+            let sil = Silhouette::trace(accel, camera, gbuffer, t.instance);
+            let mut mask = GrayImage::new(w, h);
+            let (mut all, mut valid) = (0u64, 0u64);
+            let mut silhouette_px = Vec::new();
+            for (u, v) in sil.pixels() {
+                all += 1;
+                if u >= 0 && v >= 0 && (u as u32) < w && (v as u32) < h {
+                    mask.put_pixel(u as u32, v as u32, image::Luma([255]));
+                    if sensor_depth_mm.get_pixel(u as u32, v as u32)[0] > 0.0 {
+                        valid += 1;
+                    }
+                }
+                silhouette_px.push((u as i32, v as i32));
+            }
+            let mut mask_visib = GrayImage::new(w, h);
+            for &i in visible {
+                mask_visib.as_mut()[i as usize] = 255;
+            }
+            let px_count_visib = visible.len() as u64;
+            // BOP: both boxes are -1 when nothing is visible; bbox_obj is not clipped.
+            let (bbox_obj, bbox_visib) = if px_count_visib > 0 {
+                let vis = visible.iter().map(|&i| ((i % w) as i32, (i / w) as i32));
+                (bbox_xywh(silhouette_px), bbox_xywh(vis))
+            } else {
+                ([-1; 4], [-1; 4])
+            };
+            let info = GtInfo {
+                bbox_obj,
+                bbox_visib,
+                px_count_all: all,
+                px_count_valid: valid,
+                px_count_visib,
+                visib_fract: visib_fract(px_count_visib, all),
+            };
             let gt = GtEntry {
                 obj_id: t.obj_id,
                 pose: camera.world_to_camera.compose(&t.model_to_world),
@@ -70,71 +115,86 @@ pub fn annotate_view(
         .collect()
 }
 
-/// The object's silhouette alone on a `3w x 3h` canvas whose middle third is the image.
-fn silhouette_on_canvas(accel: &SceneAccel, camera: &Camera, instance: usize) -> GrayImage {
-    let bounds_world = accel.world_bounds(instance);
-    let k = &camera.intrinsics;
-    let (w, h) = (k.width as i64, k.height as i64);
-    let mut canvas = GrayImage::new(3 * k.width, 3 * k.height);
-    // Pixel range of the projected box, in image coordinates, clipped to the canvas.
-    let (mut u0, mut v0, mut u1, mut v1) = (-w, -h, 2 * w - 1, 2 * h - 1);
-    let w2c = &camera.world_to_camera;
-    let corners: Vec<_> = (0..8)
-        .map(|i| {
-            let p = Vec3A::new(
-                if i & 1 == 0 {
-                    bounds_world.min.x
-                } else {
-                    bounds_world.max.x
-                },
-                if i & 2 == 0 {
-                    bounds_world.min.y
-                } else {
-                    bounds_world.max.y
-                },
-                if i & 4 == 0 {
-                    bounds_world.min.z
-                } else {
-                    bounds_world.max.z
-                },
-            );
-            w2c.transform_point(glam::DVec3::new(p.x as f64, p.y as f64, p.z as f64))
-        })
-        .collect();
-    if corners.iter().all(|c| c.z > 0.0) {
-        let uv: Vec<_> = corners.iter().filter_map(|c| k.project(*c)).collect();
-        let fold = |f: fn(f64, f64) -> f64, init: f64, sel: fn(&glam::DVec2) -> f64| {
-            uv.iter().map(sel).fold(init, f)
-        };
-        u0 = u0.max(fold(f64::min, f64::INFINITY, |p| p.x).floor() as i64);
-        v0 = v0.max(fold(f64::min, f64::INFINITY, |p| p.y).floor() as i64);
-        u1 = u1.min(fold(f64::max, f64::NEG_INFINITY, |p| p.x).ceil() as i64);
-        v1 = v1.min(fold(f64::max, f64::NEG_INFINITY, |p| p.y).ceil() as i64);
-    }
-    if u0 > u1 || v0 > v1 {
-        return canvas;
-    }
-    let c2w = camera.camera_to_world();
-    let rows: Vec<(i64, Vec<bool>)> = (v0..=v1)
-        .into_par_iter()
-        .map(|v| {
-            let row = (u0..=u1)
-                .map(|u| {
-                    accel
-                        .closest_on(instance, &camera.ray(&c2w, u as f64, v as f64))
-                        .is_some()
-                })
-                .collect();
-            (v, row)
-        })
-        .collect();
-    for (v, row) in rows {
-        for (j, hit) in row.into_iter().enumerate() {
-            if hit {
-                let (x, y) = ((u0 + j as i64 + w) as u32, (v + h) as u32);
-                canvas.put_pixel(x, y, image::Luma([255]));
-            }
+/// An object's silhouette alone, traced inside its projected box and clipped to BOP's 3x
+/// canvas (`[-w, 2w) x [-h, 2h)` in image pixel coordinates).
+struct Silhouette {
+    u0: i64,
+    v0: i64,
+    cols: usize,
+    hits: Vec<bool>,
+}
+
+impl Silhouette {
+    fn trace(
+        accel: &SceneAccel,
+        camera: &Camera,
+        gbuffer: &GBuffer,
+        instance: usize,
+    ) -> Silhouette {
+        let k = &camera.intrinsics;
+        let (w, h) = (k.width as i64, k.height as i64);
+        let (mut u0, mut v0, mut u1, mut v1) = (-w, -h, 2 * w - 1, 2 * h - 1);
+        let b = accel.world_bounds(instance);
+        let corners: Vec<glam::DVec3> = (0..8)
+            .map(|i| {
+                let p = Vec3A::new(
+                    if i & 1 == 0 { b.min.x } else { b.max.x },
+                    if i & 2 == 0 { b.min.y } else { b.max.y },
+                    if i & 4 == 0 { b.min.z } else { b.max.z },
+                );
+                camera.world_to_camera.transform_point(p.as_dvec3())
+            })
+            .collect();
+        // With every corner in front of the camera the box projects to a bounded region;
+        // otherwise the whole canvas is traced.
+        if corners.iter().all(|c| c.z > 0.0) {
+            let uv: Vec<_> = corners.iter().filter_map(|c| k.project(*c)).collect();
+            let min_u = uv.iter().map(|p| p.x).fold(f64::INFINITY, f64::min);
+            let min_v = uv.iter().map(|p| p.y).fold(f64::INFINITY, f64::min);
+            let max_u = uv.iter().map(|p| p.x).fold(f64::NEG_INFINITY, f64::max);
+            let max_v = uv.iter().map(|p| p.y).fold(f64::NEG_INFINITY, f64::max);
+            u0 = u0.max(min_u.floor() as i64);
+            v0 = v0.max(min_v.floor() as i64);
+            u1 = u1.min(max_u.ceil() as i64);
+            v1 = v1.min(max_v.ceil() as i64);
         }
+        if u0 > u1 || v0 > v1 {
+            return Silhouette {
+                u0,
+                v0,
+                cols: 0,
+                hits: Vec::new(),
+            };
+        }
+        let cols = (u1 - u0 + 1) as usize;
+        let c2w = camera.camera_to_world();
+        let hits = (v0..=v1)
+            .into_par_iter()
+            .flat_map_iter(|v| {
+                let c2w = &c2w;
+                (u0..=u1).map(move |u| {
+                    // Where the object is visible its silhouette is known without a ray.
+                    let in_image = u >= 0 && v >= 0 && u < w && v < h;
+                    (in_image
+                        && gbuffer.instance[gbuffer.index(u as u32, v as u32)] as usize == instance)
+                        || accel.hits_instance(instance, &camera.ray(c2w, u as f64, v as f64))
+                })
+            })
+            .collect();
+        Silhouette { u0, v0, cols, hits }
     }
-    canvas
+
+    /// The silhouette's pixels in image coordinates (may lie outside the image).
+    fn pixels(&self) -> impl Iterator<Item = (i64, i64)> + '_ {
+        self.hits
+            .iter()
+            .enumerate()
+            .filter(|(_, h)| **h)
+            .map(|(i, _)| {
+                (
+                    self.u0 + (i % self.cols) as i64,
+                    self.v0 + (i / self.cols) as i64,
+                )
+            })
+    }
 }

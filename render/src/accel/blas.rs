@@ -4,8 +4,8 @@ use std::time::Duration;
 
 use glam::{Vec2, Vec3A};
 use obvhs::BvhBuildParams;
-use obvhs::cwbvh::CwBvh;
-use obvhs::cwbvh::builder::build_cwbvh_from_tris;
+use obvhs::bvh2::Bvh2;
+use obvhs::bvh2::builder::build_bvh2_from_tris;
 use obvhs::ray::{Ray, RayHit};
 use obvhs::rt_triangle::RtTriangle;
 use obvhs::triangle::Triangle;
@@ -14,7 +14,7 @@ use scenes::Mesh;
 /// A mesh's BVH with its triangles stored in BVH order, so the traversal's primitive id
 /// indexes them directly.
 pub struct Blas {
-    bvh: CwBvh,
+    bvh: Bvh2,
     triangles: Vec<RtTriangle>,
     /// BVH order -> triangle index in the source mesh.
     mesh_triangle: Vec<u32>,
@@ -49,7 +49,7 @@ impl Blas {
             })
             .collect();
         // No spatial pre-splits (medium_build has none), so primitive_indices is a permutation.
-        let bvh = build_cwbvh_from_tris(
+        let bvh = build_bvh2_from_tris(
             &tris,
             BvhBuildParams::medium_build(),
             &mut Duration::default(),
@@ -60,7 +60,9 @@ impl Blas {
             .map(|&i| RtTriangle::from(&tris[i as usize]))
             .collect();
         let mesh_triangle = bvh.primitive_indices.clone();
-        let bounds = bvh.total_aabb;
+        let bounds = tris
+            .iter()
+            .fold(obvhs::aabb::Aabb::empty(), |b, t| b.union(&t.aabb()));
         Blas {
             bvh,
             triangles,

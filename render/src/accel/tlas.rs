@@ -131,6 +131,11 @@ impl<'a> SceneAccel<'a> {
             })
     }
 
+    /// Whether `ray` hits instance `instance` at all (any hit, cheaper than the closest).
+    pub fn hits_instance(&self, instance: usize, ray: &Ray) -> bool {
+        self.blases[self.instances[instance].blas].occluded(&self.to_model(instance, ray))
+    }
+
     /// Whether any instance blocks `ray` within its range (shadow rays).
     pub fn occluded(&self, ray: &Ray) -> bool {
         if self.instances.is_empty() {

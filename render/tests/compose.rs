@@ -354,37 +354,3 @@ fn bad_inputs_are_errors() {
     let e = Composer::new(&lib).err().unwrap().to_string();
     assert!(e.contains("sheet"), "{e}");
 }
-
-/// Composition time per scene in this profile: `cargo test -p pam-render --test compose --
-/// --ignored --nocapture`.
-#[test]
-#[ignore]
-fn composition_time() {
-    let c = composer();
-    for name in ["ycbv", "builtin", "lm"] {
-        let mut p = preset(name);
-        p.objects.targets_per_scene.min = p.objects.targets_per_scene.min.min(11);
-        p.objects.targets_per_scene.max = p.objects.targets_per_scene.max.min(11);
-        let n = 10;
-        let start = std::time::Instant::now();
-        let mut objects = 0;
-        for s in 0..n {
-            objects += c.compose(&p, 1, s).unwrap().objects.len();
-        }
-        let dt = start.elapsed().as_secs_f64() / n as f64;
-        println!(
-            "{name}: {:.1} ms per scene, {:.1} objects",
-            dt * 1e3,
-            objects as f64 / n as f64
-        );
-    }
-    // Compare across processes and machines: the same binary should print the same digest.
-    let d = digest(&c.compose(&preset("ycbv"), 1, 0).unwrap());
-    println!(
-        "ycbv scene digest {:016x}",
-        rng::hash(&d.bytes().map(u64::from).collect::<Vec<_>>())
-    );
-    let start = std::time::Instant::now();
-    let _ = Composer::new(library()).unwrap();
-    println!("hulls: {:.1} ms", start.elapsed().as_secs_f64() * 1e3);
-}

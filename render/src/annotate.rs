@@ -7,7 +7,6 @@
 //!   them; `mask/` is that silhouette cropped to the image.
 //! - `px_count_valid` counts silhouette pixels with non-zero *sensor* depth.
 
-use glam::Vec3A;
 use image::GrayImage;
 use rayon::prelude::*;
 use scenes::Pose;
@@ -133,30 +132,10 @@ impl Silhouette {
     ) -> Silhouette {
         let k = &camera.intrinsics;
         let (w, h) = (k.width as i64, k.height as i64);
+        // The 3x canvas, narrowed to the projected box when the box is in front of the camera.
         let (mut u0, mut v0, mut u1, mut v1) = (-w, -h, 2 * w - 1, 2 * h - 1);
-        let b = accel.world_bounds(instance);
-        let corners: Vec<glam::DVec3> = (0..8)
-            .map(|i| {
-                let p = Vec3A::new(
-                    if i & 1 == 0 { b.min.x } else { b.max.x },
-                    if i & 2 == 0 { b.min.y } else { b.max.y },
-                    if i & 4 == 0 { b.min.z } else { b.max.z },
-                );
-                camera.world_to_camera.transform_point(p.as_dvec3())
-            })
-            .collect();
-        // With every corner in front of the camera the box projects to a bounded region;
-        // otherwise the whole canvas is traced.
-        if corners.iter().all(|c| c.z > 0.0) {
-            let uv: Vec<_> = corners.iter().filter_map(|c| k.project(*c)).collect();
-            let min_u = uv.iter().map(|p| p.x).fold(f64::INFINITY, f64::min);
-            let min_v = uv.iter().map(|p| p.y).fold(f64::INFINITY, f64::min);
-            let max_u = uv.iter().map(|p| p.x).fold(f64::NEG_INFINITY, f64::max);
-            let max_v = uv.iter().map(|p| p.y).fold(f64::NEG_INFINITY, f64::max);
-            u0 = u0.max(min_u.floor() as i64);
-            v0 = v0.max(min_v.floor() as i64);
-            u1 = u1.min(max_u.ceil() as i64);
-            v1 = v1.min(max_v.ceil() as i64);
+        if let Some(b) = camera.project_box(&accel.world_bounds(instance)) {
+            (u0, v0, u1, v1) = (u0.max(b.u0), v0.max(b.v0), u1.min(b.u1), v1.min(b.v1));
         }
         if u0 > u1 || v0 > v1 {
             return Silhouette {

@@ -7,19 +7,15 @@
 use std::time::Instant;
 
 use scenes::Result;
-use scenes::bop::{
-    CameraEntry, DatasetCamera, FrameAnnotations, FrameImages, RgbFormat, SplitWriter,
-    WriterOptions,
-};
-use scenes::preset::{ObjectSet, Preset, RgbFormat as PresetRgb};
+use scenes::preset::{ObjectSet, Preset};
 use serde::Serialize;
 
 use crate::compose::Composer;
-use crate::frame::{FrameSettings, FrameTimings, PreparedScene, SceneGeometry};
+use crate::frame::{PreparedScene, SceneGeometry};
 use crate::gbuffer::GBuffer;
+use crate::job::{JobConfig, run_job};
 use crate::library::ModelLibrary;
 use crate::models::load_run_models;
-use crate::shade::ShadeSettings;
 
 /// What to measure.
 #[derive(Debug, Clone)]
@@ -64,7 +60,7 @@ impl BenchReport {
              primary rays             {:>9.2} Mrays/s\n\
              end to end               {:>9.2} frames/s\n\
              compose                  {:>9.1} ms per scene\n\
-             per frame: G-buffer {:.1}, shade {:.1}, sensor {:.1}, masks+gt_info {:.1}, write {:.1} ms\n",
+             per frame: G-buffer {:.1}, shade {:.1}, sensor {:.1}, masks+gt_info {:.1}, write {:.1} ms (on its own thread)\n",
             self.preset,
             self.models,
             self.width,
@@ -86,7 +82,8 @@ impl BenchReport {
     }
 }
 
-/// Runs the benchmark.
+/// Runs the benchmark: a dataset job into a temporary folder for the end-to-end figures, and
+/// five G-buffer traces of one view for the primary-ray throughput.
 pub fn run_bench(cfg: &BenchConfig) -> Result<BenchReport> {
     let mut preset = cfg.preset.clone();
     let mut models_name = cfg
@@ -102,116 +99,70 @@ pub fn run_bench(cfg: &BenchConfig) -> Result<BenchReport> {
     preset.render.shadows = true;
     preset.render.ambient_occlusion = false;
     let frames = cfg.frames.max(1);
-    let views = preset.camera.views_per_scene.max(1);
+    let views = preset.camera.views_per_scene.max(1).min(frames);
+    preset.camera.views_per_scene = views;
 
+    // Primary rays on the first view of the first scene.
     let models = load_run_models(&preset, cfg.models_dir.as_deref())?;
-    let t = Instant::now();
     let library = ModelLibrary::build(models.targets.objects, models.distractors);
-    let bvh_build_ms = t.elapsed().as_secs_f64() * 1e3;
     let composer = Composer::new(&library)?;
-    let settings = FrameSettings {
-        shade: ShadeSettings::from_preset(&preset.render),
-        sensor: preset.sensor.clone(),
-    };
-    let tmp = std::env::temp_dir().join(format!("pam-render-bench-{}", std::process::id()));
-    let k = preset.intrinsics();
-    let options = WriterOptions {
-        rgb: match preset.render.rgb_format {
-            PresetRgb::Png => RgbFormat::Png,
-            PresetRgb::Jpg => RgbFormat::Jpeg {
-                quality: preset.render.jpeg_quality,
-            },
-        },
-        ..Default::default()
-    };
-    let mut writer = SplitWriter::create(
-        &tmp,
-        "bench",
-        DatasetCamera::from_intrinsics(&k, preset.camera.depth_scale),
-        options,
-    )?;
+    let layout = composer.compose(&preset, 0, 0)?;
+    let geometry = SceneGeometry::new(&layout);
+    let prepared = PreparedScene::new(&library, &layout, &geometry);
+    let primary_mrays_per_s = primary_rays(&prepared, &layout.views[0].camera);
+    let objects_per_scene = layout.objects.len() as f64;
+    let triangles_per_scene = layout
+        .objects
+        .iter()
+        .map(|o| library.models[o.model].blas.triangle_count())
+        .sum::<usize>() as f64;
 
-    let (mut compose_s, mut write_s, mut n_scenes) = (0.0, 0.0, 0u32);
-    let (mut objects, mut triangles) = (0usize, 0usize);
-    let mut stage = FrameTimings::default();
-    let mut primary_mrays_per_s = 0.0;
-    let start = Instant::now();
-    let mut done = 0u32;
-    while done < frames {
-        let t = Instant::now();
-        let layout = composer.compose(&preset, 0, n_scenes as u64)?;
-        let geometry = SceneGeometry::new(&layout);
-        let prepared = PreparedScene::new(&library, &layout, &geometry);
-        compose_s += t.elapsed().as_secs_f64();
-        objects += layout.objects.len();
-        triangles += layout
-            .objects
-            .iter()
-            .map(|o| library.models[o.model].blas.triangle_count())
-            .sum::<usize>();
-        if n_scenes == 0 {
-            primary_mrays_per_s = primary_rays(&prepared, &layout.views[0].camera);
-        }
-        writer.begin_scene(n_scenes)?;
-        for v in 0..views.min(frames - done) {
-            let view = &layout.views[v as usize];
-            let frame = prepared.render(view, &settings, 0, n_scenes as u64, v as u64)?;
-            stage.gbuffer_s += frame.timings.gbuffer_s;
-            stage.shade_s += frame.timings.shade_s;
-            stage.sensor_s += frame.timings.sensor_s;
-            stage.annotate_s += frame.timings.annotate_s;
-            let t = Instant::now();
-            let masks: Vec<_> = frame.annotations.iter().map(|a| a.mask.clone()).collect();
-            let masks_visib: Vec<_> = frame
-                .annotations
-                .iter()
-                .map(|a| a.mask_visib.clone())
-                .collect();
-            let mut camera = CameraEntry::new(&k, preset.camera.depth_scale);
-            camera.cam_w2c = Some(view.camera.world_to_camera);
-            writer.write_frame(
-                n_scenes,
-                v,
-                &FrameImages {
-                    rgb: &frame.rgb,
-                    depth_mm: Some(&frame.depth_mm),
-                    masks: &masks,
-                    masks_visib: &masks_visib,
-                },
-                FrameAnnotations {
-                    camera,
-                    gt: frame.annotations.iter().map(|a| a.gt).collect(),
-                    gt_info: frame.annotations.iter().map(|a| a.info).collect(),
-                },
-            )?;
-            write_s += t.elapsed().as_secs_f64();
-            done += 1;
-        }
-        writer.finish_scene(n_scenes)?;
-        n_scenes += 1;
-    }
-    let total = start.elapsed().as_secs_f64();
+    let tmp = tempfile_dir()?;
+    let job = JobConfig {
+        preset: preset.clone(),
+        models_dir: cfg.models_dir.clone(),
+        out: tmp.clone(),
+        split: "bench".into(),
+        scenes: frames.div_ceil(views),
+        seed: 0,
+        shard: (0, 1),
+        resume: false,
+        progress: false,
+    };
+    let summary = run_job(&job);
     let _ = std::fs::remove_dir_all(&tmp);
-    let per_frame = |s: f64| s * 1e3 / frames as f64;
+    let summary = summary?;
+    let k = preset.intrinsics();
+    let st = &summary.stages;
     Ok(BenchReport {
         preset: preset.name.clone(),
         models: models_name,
         threads: rayon::current_num_threads(),
         width: k.width,
         height: k.height,
-        objects_per_scene: objects as f64 / n_scenes as f64,
-        triangles_per_scene: triangles as f64 / n_scenes as f64,
-        bvh_build_ms,
+        objects_per_scene,
+        triangles_per_scene,
+        bvh_build_ms: st.bvh_build_ms,
         primary_mrays_per_s,
-        frames_per_s: frames as f64 / total,
-        compose_ms_per_scene: compose_s * 1e3 / n_scenes as f64,
-        gbuffer_ms: per_frame(stage.gbuffer_s),
-        shade_ms: per_frame(stage.shade_s),
-        sensor_ms: per_frame(stage.sensor_s),
-        annotate_ms: per_frame(stage.annotate_s),
-        write_ms: per_frame(write_s),
-        frames,
+        frames_per_s: summary.frames_per_second(),
+        compose_ms_per_scene: st.compose_ms_per_scene,
+        gbuffer_ms: st.gbuffer_ms,
+        shade_ms: st.shade_ms,
+        sensor_ms: st.sensor_ms,
+        annotate_ms: st.annotate_ms,
+        write_ms: st.write_ms,
+        frames: summary.frames_rendered as u32,
     })
+}
+
+/// A fresh folder under the system's temporary directory.
+fn tempfile_dir() -> Result<std::path::PathBuf> {
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos());
+    let dir = std::env::temp_dir().join(format!("pam-render-bench-{}-{nanos}", std::process::id()));
+    std::fs::create_dir_all(&dir).map_err(|e| scenes::Error::io(&dir, e))?;
+    Ok(dir)
 }
 
 /// Median primary-ray throughput (Mrays/s) over five G-buffer traces of one view.

@@ -6,7 +6,7 @@
 use glam::Vec3;
 use rayon::prelude::*;
 
-use crate::accel::{Hit, SceneAccel};
+use crate::accel::{Hit, SceneAccel, ScreenBins};
 use crate::camera::Camera;
 
 /// Instance id of pixels that hit nothing.
@@ -30,13 +30,16 @@ impl GBuffer {
     pub fn trace(accel: &SceneAccel, camera: &Camera) -> GBuffer {
         let (w, h) = (camera.intrinsics.width, camera.intrinsics.height);
         let c2w = camera.camera_to_world();
-        let hits: Vec<Option<Hit>> = (0..h)
-            .into_par_iter()
-            .flat_map_iter(|v| {
-                let c2w = &c2w;
-                (0..w).map(move |u| accel.closest(&camera.ray(c2w, u as f64, v as f64)))
-            })
-            .collect();
+        let bins = ScreenBins::new(accel, camera);
+        let mut hits: Vec<Option<Hit>> = vec![None; (w * h) as usize];
+        hits.par_chunks_mut(w.max(1) as usize)
+            .enumerate()
+            .for_each(|(v, row)| {
+                for (u, out) in row.iter_mut().enumerate() {
+                    let ray = camera.ray(&c2w, u as f64, v as f64);
+                    *out = bins.closest(accel, u as u32, v as u32, &ray);
+                }
+            });
         let depth_mm = hits.iter().map(|h| h.map_or(0.0, |h| h.t)).collect();
         let instance = hits
             .iter()

@@ -6,7 +6,9 @@
 //! `scenes::bop::writer`) and renders the rest, which gives the same bytes as an uninterrupted
 //! run; a complete frame is never rewritten.
 
+use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
+use std::sync::mpsc::SyncSender;
 use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressStyle};
@@ -19,7 +21,7 @@ use scenes::{Error, Result};
 use serde::{Deserialize, Serialize};
 
 use crate::compose::Composer;
-use crate::frame::{FrameSettings, PreparedScene, SceneGeometry};
+use crate::frame::{Frame, FrameSettings, PreparedScene, SceneGeometry};
 use crate::library::ModelLibrary;
 use crate::models::load_run_models;
 use crate::shade::ShadeSettings;
@@ -52,15 +54,33 @@ pub struct JobSummary {
     pub frames_skipped: u64,
     pub scenes: u64,
     pub annotations: u64,
+    /// Whole job, model loading included.
     pub seconds: f64,
+    /// From the first scene to the last file written.
+    pub render_seconds: f64,
+    pub stages: StageTimes,
     /// Annotated objects by visib_fract, in tenths (`[0, 0.1)`, ..., `[0.9, 1.0]`).
     pub visib_fract_histogram: [u64; 10],
 }
 
+/// Where the time went (ms; per frame unless named otherwise). Files are written on their
+/// own thread, overlapping rendering, so the stages add up to more than the wall time.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct StageTimes {
+    pub bvh_build_ms: f64,
+    pub compose_ms_per_scene: f64,
+    pub gbuffer_ms: f64,
+    pub shade_ms: f64,
+    pub sensor_ms: f64,
+    pub annotate_ms: f64,
+    pub write_ms: f64,
+}
+
 impl JobSummary {
+    /// Frames per second of rendering and writing (model loading excluded).
     pub fn frames_per_second(&self) -> f64 {
-        if self.seconds > 0.0 {
-            self.frames_rendered as f64 / self.seconds
+        if self.render_seconds > 0.0 {
+            self.frames_rendered as f64 / self.render_seconds
         } else {
             0.0
         }
@@ -155,7 +175,10 @@ pub fn run_job(cfg: &JobConfig) -> Result<JobSummary> {
         options,
     )?;
 
+    let mut summary = JobSummary::default();
+    let t = Instant::now();
     let library = ModelLibrary::build(run_models.targets.objects, run_models.distractors);
+    summary.stages.bvh_build_ms = t.elapsed().as_secs_f64() * 1e3;
     let composer = Composer::new(&library)?;
     let settings = FrameSettings {
         shade: ShadeSettings::from_preset(&preset.render),
@@ -163,66 +186,184 @@ pub fn run_job(cfg: &JobConfig) -> Result<JobSummary> {
     };
     let views = preset.camera.views_per_scene;
     let my_scenes: Vec<u32> = (shard_i..cfg.scenes).step_by(shard_n as usize).collect();
-    let bar = progress_bar(cfg.progress, my_scenes.len() as u64 * views as u64);
-    let mut summary = JobSummary::default();
-
+    // Which frames are already complete, and a refusal before anything is rendered.
+    let mut done = Vec::with_capacity(my_scenes.len());
     for &scene in &my_scenes {
-        let done = writer.begin_scene(scene)?;
-        if !done.is_empty() && !cfg.resume {
+        let d = writer.begin_scene(scene)?;
+        if !d.is_empty() && !cfg.resume {
             return Err(Error::Invalid(format!(
                 "{}: scene {scene} already has {} frames; pass --resume to finish the dataset, \
                  or choose another --out",
                 writer.split_dir().display(),
-                done.len()
+                d.len()
             )));
         }
+        done.push(d);
+    }
+    let bar = progress_bar(cfg.progress, my_scenes.len() as u64 * views as u64);
+    let render_start = Instant::now();
+
+    // Encoding and writing files runs on its own thread, overlapping the next frame's
+    // rendering; frames reach it in order, so the files are the same as a serial run's.
+    let (tx, rx) = std::sync::mpsc::sync_channel::<WriteJob>(2);
+    let writer_bar = bar.clone();
+    let written = std::thread::scope(|s| -> Result<f64> {
+        let handle = s.spawn(move || -> Result<f64> {
+            let mut busy = 0.0;
+            for job in rx {
+                let t = Instant::now();
+                match job {
+                    WriteJob::Frame {
+                        scene,
+                        view,
+                        frame,
+                        camera,
+                    } => {
+                        let masks: Vec<_> =
+                            frame.annotations.iter().map(|a| a.mask.clone()).collect();
+                        let masks_visib: Vec<_> = frame
+                            .annotations
+                            .iter()
+                            .map(|a| a.mask_visib.clone())
+                            .collect();
+                        let images = FrameImages {
+                            rgb: &frame.rgb,
+                            depth_mm: Some(&frame.depth_mm),
+                            masks: &masks,
+                            masks_visib: &masks_visib,
+                        };
+                        let annotations = FrameAnnotations {
+                            camera,
+                            gt: frame.annotations.iter().map(|a| a.gt).collect(),
+                            gt_info: frame.annotations.iter().map(|a| a.info).collect(),
+                        };
+                        writer.write_frame(scene, view, &images, annotations)?;
+                        writer_bar.inc(1);
+                    }
+                    WriteJob::FinishScene(scene) => writer.finish_scene(scene)?,
+                }
+                busy += t.elapsed().as_secs_f64();
+            }
+            writer.finish()?;
+            Ok(busy)
+        });
+        let rendered = render_scenes(
+            &RenderLoop {
+                cfg,
+                composer: &composer,
+                library: &library,
+                settings: &settings,
+                scenes: &my_scenes,
+                done: &done,
+                bar: &bar,
+                tx,
+            },
+            &mut summary,
+        );
+        // The writer's error (a full disk, say) is the cause when both failed.
+        let busy = handle
+            .join()
+            .map_err(|_| Error::Invalid("the writer thread panicked".into()))??;
+        rendered?;
+        Ok(busy)
+    })?;
+    bar.finish_and_clear();
+    summary.seconds = start.elapsed().as_secs_f64();
+    summary.render_seconds = render_start.elapsed().as_secs_f64();
+    let per_frame = |s: f64| {
+        if summary.frames_rendered > 0 {
+            s * 1e3 / summary.frames_rendered as f64
+        } else {
+            0.0
+        }
+    };
+    summary.stages.write_ms = per_frame(written);
+    summary.stages.gbuffer_ms = per_frame(summary.stages.gbuffer_ms);
+    summary.stages.shade_ms = per_frame(summary.stages.shade_ms);
+    summary.stages.sensor_ms = per_frame(summary.stages.sensor_ms);
+    summary.stages.annotate_ms = per_frame(summary.stages.annotate_ms);
+    Ok(summary)
+}
+
+/// What the writer thread is asked to do.
+enum WriteJob {
+    Frame {
+        scene: u32,
+        view: u32,
+        frame: Frame,
+        camera: CameraEntry,
+    },
+    FinishScene(u32),
+}
+
+struct RenderLoop<'a> {
+    cfg: &'a JobConfig,
+    composer: &'a Composer<'a>,
+    library: &'a ModelLibrary,
+    settings: &'a FrameSettings,
+    scenes: &'a [u32],
+    done: &'a [BTreeSet<u32>],
+    bar: &'a ProgressBar,
+    tx: SyncSender<WriteJob>,
+}
+
+/// Composes and renders the shard's scenes, handing frames to the writer. Returns early
+/// (without error) when the writer has stopped: its error is reported instead.
+fn render_scenes(l: &RenderLoop, summary: &mut JobSummary) -> Result<()> {
+    let preset = &l.cfg.preset;
+    let views = preset.camera.views_per_scene;
+    let intrinsics = preset.intrinsics();
+    for (&scene, done) in l.scenes.iter().zip(l.done) {
         summary.scenes += 1;
         let todo: Vec<u32> = (0..views).filter(|v| !done.contains(v)).collect();
         summary.frames_skipped += (views as usize - todo.len()) as u64;
-        bar.inc((views as usize - todo.len()) as u64);
+        l.bar.inc((views as usize - todo.len()) as u64);
         if todo.is_empty() {
             continue;
         }
-        let layout = composer.compose(preset, cfg.seed, scene as u64)?;
+        let t = Instant::now();
+        let layout = l.composer.compose(preset, l.cfg.seed, scene as u64)?;
         let geometry = SceneGeometry::new(&layout);
-        let prepared = PreparedScene::new(&library, &layout, &geometry);
+        let prepared = PreparedScene::new(l.library, &layout, &geometry);
+        summary.stages.compose_ms_per_scene += t.elapsed().as_secs_f64() * 1e3;
         for v in todo {
             let view = &layout.views[v as usize];
-            let frame = prepared.render(view, &settings, cfg.seed, scene as u64, v as u64)?;
-            let masks: Vec<_> = frame.annotations.iter().map(|a| a.mask.clone()).collect();
-            let masks_visib: Vec<_> = frame
-                .annotations
-                .iter()
-                .map(|a| a.mask_visib.clone())
-                .collect();
+            let frame = prepared.render(view, l.settings, l.cfg.seed, scene as u64, v as u64)?;
             for a in &frame.annotations {
                 let bin = ((a.info.visib_fract * 10.0) as usize).min(9);
                 summary.visib_fract_histogram[bin] += 1;
             }
             summary.annotations += frame.annotations.len() as u64;
-            let images = FrameImages {
-                rgb: &frame.rgb,
-                depth_mm: Some(&frame.depth_mm),
-                masks: &masks,
-                masks_visib: &masks_visib,
-            };
-            let mut camera = CameraEntry::new(&intrinsics, depth_scale);
-            camera.cam_w2c = Some(view.camera.world_to_camera);
-            let annotations = FrameAnnotations {
-                camera,
-                gt: frame.annotations.iter().map(|a| a.gt).collect(),
-                gt_info: frame.annotations.iter().map(|a| a.info).collect(),
-            };
-            writer.write_frame(scene, v, &images, annotations)?;
             summary.frames_rendered += 1;
-            bar.inc(1);
+            let tm = frame.timings;
+            summary.stages.gbuffer_ms += tm.gbuffer_s;
+            summary.stages.shade_ms += tm.shade_s;
+            summary.stages.sensor_ms += tm.sensor_s;
+            summary.stages.annotate_ms += tm.annotate_s;
+            let mut camera = CameraEntry::new(&intrinsics, preset.camera.depth_scale);
+            camera.cam_w2c = Some(view.camera.world_to_camera);
+            if l.tx
+                .send(WriteJob::Frame {
+                    scene,
+                    view: v,
+                    frame,
+                    camera,
+                })
+                .is_err()
+            {
+                return Ok(());
+            }
         }
-        writer.finish_scene(scene)?;
+        if l.tx.send(WriteJob::FinishScene(scene)).is_err() {
+            return Ok(());
+        }
     }
-    writer.finish()?;
-    bar.finish_and_clear();
-    summary.seconds = start.elapsed().as_secs_f64();
-    Ok(summary)
+    let composed =
+        summary.scenes - l.done.iter().filter(|d| d.len() == views as usize).count() as u64;
+    if composed > 0 {
+        summary.stages.compose_ms_per_scene /= composed as f64;
+    }
+    Ok(())
 }
 
 /// Writes the manifest of a new dataset, or checks that an existing one describes this run.

@@ -6,7 +6,9 @@
 //! parameter `t`, so hits are comparable across instances. All lengths are millimetres.
 
 mod blas;
+mod screen_bins;
 mod tlas;
 
 pub use blas::{Blas, LocalHit};
+pub use screen_bins::ScreenBins;
 pub use tlas::{Hit, Instance, SceneAccel};

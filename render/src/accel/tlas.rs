@@ -5,8 +5,8 @@ use std::time::Duration;
 use glam::{Affine3A, Vec2, Vec3A};
 use obvhs::BvhBuildParams;
 use obvhs::aabb::Aabb;
-use obvhs::cwbvh::CwBvh;
-use obvhs::cwbvh::builder::build_cwbvh;
+use obvhs::bvh2::Bvh2;
+use obvhs::bvh2::builder::build_bvh2;
 use obvhs::ray::{Ray, RayHit};
 
 use super::Blas;
@@ -42,7 +42,7 @@ pub struct SceneAccel<'a> {
     world_bounds: Vec<Aabb>,
     /// Instances in TLAS order (the TLAS's primitive ids index this).
     order: Vec<u32>,
-    tlas: CwBvh,
+    tlas: Bvh2,
 }
 
 impl<'a> SceneAccel<'a> {
@@ -53,7 +53,7 @@ impl<'a> SceneAccel<'a> {
             .iter()
             .map(|inst| transformed_aabb(&blases[inst.blas].bounds(), &inst.model_to_world))
             .collect();
-        let tlas = build_cwbvh(
+        let tlas = build_bvh2(
             &boxes,
             BvhBuildParams::medium_build(),
             &mut Duration::default(),

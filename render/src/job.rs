@@ -166,6 +166,7 @@ pub fn run_job(cfg: &JobConfig) -> Result<JobSummary> {
                 quality: preset.render.jpeg_quality,
             },
         },
+        depth_exr: preset.render.depth_exr,
         ..Default::default()
     };
     let mut writer = SplitWriter::create(

@@ -92,6 +92,7 @@ fn ground_truth_agrees_with_the_images() {
     let dir = tempfile::tempdir().unwrap();
     let mut cfg = config(dir.path(), 2);
     cfg.preset.render.image_size_px = None;
+    cfg.preset.render.depth_exr = true;
     let (w, h) = (640u32, 480u32);
     let summary = run_job(&cfg).unwrap();
     assert_eq!(summary.frames_rendered, 4);
@@ -104,6 +105,9 @@ fn ground_truth_agrees_with_the_images() {
             let cam = scene.camera(im).unwrap();
             let k = cam.intrinsics(w, h).unwrap();
             let depth = scene.load_depth_mm(im).unwrap();
+            let exact =
+                scenes::bop::read_depth_exr(&scene.dir().join(format!("depth_exr/{im:06}.exr")))
+                    .unwrap();
             for (gt_id, gt) in scene.gt(im).iter().enumerate() {
                 let mesh = &models.get(gt.obj_id).unwrap().mesh;
                 let mask = scene.load_mask(im, gt_id).unwrap();

@@ -33,6 +33,11 @@ pub fn depth_path(scene_dir: &Path, im_id: u32) -> PathBuf {
     scene_dir.join("depth").join(format!("{im_id:06}.png"))
 }
 
+/// `depth_exr/{im_id:06}.exr` in a scene folder: exact float depth in mm (pam's extension).
+pub fn depth_exr_path(scene_dir: &Path, im_id: u32) -> PathBuf {
+    scene_dir.join("depth_exr").join(format!("{im_id:06}.exr"))
+}
+
 /// `mask/{im_id:06}_{gt_id:06}.png`: the object's silhouette, ignoring occlusion.
 pub fn mask_path(scene_dir: &Path, im_id: u32, gt_id: usize) -> PathBuf {
     scene_dir

@@ -39,6 +39,8 @@ pub struct WriterOptions {
     pub rgb: RgbFormat,
     /// Whether frames have a depth image (`depth/`); default true.
     pub depth: bool,
+    /// Whether frames also get exact float depth as EXR (`depth_exr/`); default false.
+    pub depth_exr: bool,
     /// Whether frames have `mask/` and `mask_visib/` images; default true.
     pub masks: bool,
     /// Rewrite the scene JSON files after this many recorded frames (at least 1; default 1).
@@ -52,6 +54,7 @@ impl Default for WriterOptions {
         WriterOptions {
             rgb: RgbFormat::default(),
             depth: true,
+            depth_exr: false,
             masks: true,
             flush_every: 1,
         }
@@ -250,6 +253,9 @@ impl SplitWriter {
             // record_frame insists that every frame uses camera.json's depth_scale.
             let scale = self.camera.depth_scale;
             images::write_depth(&layout::depth_path(&dir, im_id), depth, scale)?;
+            if self.options.depth_exr {
+                super::write_depth_exr(&layout::depth_exr_path(&dir, im_id), depth)?;
+            }
         }
         images::write_rgb(
             &layout::rgb_path(&dir, im_id, self.options.rgb.extension()),
@@ -346,6 +352,9 @@ impl SplitWriter {
         let mut files = vec![layout::rgb_path(dir, im_id, self.options.rgb.extension())];
         if self.options.depth {
             files.push(layout::depth_path(dir, im_id));
+            if self.options.depth_exr {
+                files.push(layout::depth_exr_path(dir, im_id));
+            }
         }
         if self.options.masks {
             for gt_id in 0..n_gt {
@@ -486,7 +495,7 @@ impl SplitWriter {
 /// Removes leftovers of killed atomic writes (`.NAME.PID-N.tmp`) in a scene folder.
 fn remove_temporaries(scene_dir: &Path) -> Result<()> {
     let mut dirs = vec![scene_dir.to_path_buf()];
-    for sub in ["rgb", "depth", "mask", "mask_visib"] {
+    for sub in ["rgb", "depth", "depth_exr", "mask", "mask_visib"] {
         dirs.push(scene_dir.join(sub));
     }
     for dir in dirs {

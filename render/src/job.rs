@@ -291,7 +291,7 @@ enum WriteJob {
     Frame {
         scene: u32,
         view: u32,
-        frame: Frame,
+        frame: Box<Frame>,
         camera: CameraEntry,
     },
     FinishScene(u32),

@@ -347,7 +347,7 @@ fn render_scenes(l: &RenderLoop, summary: &mut JobSummary) -> Result<()> {
                 .send(WriteJob::Frame {
                     scene,
                     view: v,
-                    frame,
+                    frame: Box::new(frame),
                     camera,
                 })
                 .is_err()

@@ -169,6 +169,12 @@ fn ground_truth_agrees_with_the_images() {
                         (z - t).abs() <= 0.06,
                         "pixel ({u},{v}): depth {z} mm, model z {t} mm"
                     );
+                    // The EXR holds the unquantised z-depth.
+                    let z_exr = exact.get_pixel(u, v)[0] as f64;
+                    assert!(
+                        (z_exr - t).abs() <= 0.01,
+                        "pixel ({u},{v}): EXR depth {z_exr} mm, model z {t} mm"
+                    );
                     depth_checked += 1;
                 }
             }

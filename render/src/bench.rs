@@ -13,7 +13,7 @@ use serde::Serialize;
 use crate::compose::Composer;
 use crate::frame::{PreparedScene, SceneGeometry};
 use crate::gbuffer::GBuffer;
-use crate::job::{JobConfig, run_job};
+use crate::job::{JobConfig, StageTimes, run_job};
 use crate::library::ModelLibrary;
 use crate::models::load_run_models;
 
@@ -37,16 +37,11 @@ pub struct BenchReport {
     pub height: u32,
     pub objects_per_scene: f64,
     pub triangles_per_scene: f64,
-    pub bvh_build_ms: f64,
     pub primary_mrays_per_s: f64,
     pub frames_per_s: f64,
-    pub compose_ms_per_scene: f64,
-    /// Mean per frame, ms: G-buffer, shading, sensor, annotation, writing.
-    pub gbuffer_ms: f64,
-    pub shade_ms: f64,
-    pub sensor_ms: f64,
-    pub annotate_ms: f64,
-    pub write_ms: f64,
+    /// BVH build, composition per scene, and per-frame stages (ms), as the job measured them.
+    #[serde(flatten)]
+    pub stages: StageTimes,
     pub frames: u32,
 }
 
@@ -69,15 +64,15 @@ impl BenchReport {
             self.frames,
             self.objects_per_scene,
             self.triangles_per_scene,
-            self.bvh_build_ms,
+            self.stages.bvh_build_ms,
             self.primary_mrays_per_s,
             self.frames_per_s,
-            self.compose_ms_per_scene,
-            self.gbuffer_ms,
-            self.shade_ms,
-            self.sensor_ms,
-            self.annotate_ms,
-            self.write_ms
+            self.stages.compose_ms_per_scene,
+            self.stages.gbuffer_ms,
+            self.stages.shade_ms,
+            self.stages.sensor_ms,
+            self.stages.annotate_ms,
+            self.stages.write_ms
         )
     }
 }
@@ -133,7 +128,6 @@ pub fn run_bench(cfg: &BenchConfig) -> Result<BenchReport> {
     let _ = std::fs::remove_dir_all(&tmp);
     let summary = summary?;
     let k = preset.intrinsics();
-    let st = &summary.stages;
     Ok(BenchReport {
         preset: preset.name.clone(),
         models: models_name,
@@ -142,15 +136,9 @@ pub fn run_bench(cfg: &BenchConfig) -> Result<BenchReport> {
         height: k.height,
         objects_per_scene,
         triangles_per_scene,
-        bvh_build_ms: st.bvh_build_ms,
         primary_mrays_per_s,
         frames_per_s: summary.frames_per_second(),
-        compose_ms_per_scene: st.compose_ms_per_scene,
-        gbuffer_ms: st.gbuffer_ms,
-        shade_ms: st.shade_ms,
-        sensor_ms: st.sensor_ms,
-        annotate_ms: st.annotate_ms,
-        write_ms: st.write_ms,
+        stages: summary.stages.clone(),
         frames: summary.frames_rendered as u32,
     })
 }

@@ -7,7 +7,6 @@
 
 use std::path::Path;
 
-use image::codecs::jpeg::JpegEncoder;
 use image::codecs::png::PngEncoder;
 use image::{DynamicImage, GrayImage, ImageBuffer, ImageFormat, Luma, RgbImage};
 
@@ -89,9 +88,19 @@ pub fn write_rgb(path: &Path, rgb: &RgbImage, format: RgbFormat) -> Result<()> {
                     path.display()
                 )));
             }
+            let (Ok(width), Ok(height)) = (u16::try_from(rgb.width()), u16::try_from(rgb.height()))
+            else {
+                return Err(Error::Invalid(format!(
+                    "{}: {}x{} is too large for JPEG (at most 65535 a side)",
+                    path.display(),
+                    rgb.width(),
+                    rgb.height()
+                )));
+            };
             crate::io::write_atomic_with(path, |w| {
-                rgb.write_with_encoder(JpegEncoder::new_with_quality(w, quality))
-                    .map_err(io_of)
+                jpeg_encoder::Encoder::new(w, quality)
+                    .encode(rgb.as_raw(), width, height, jpeg_encoder::ColorType::Rgb)
+                    .map_err(|e| std::io::Error::other(e.to_string()))
             })
         }
     }

@@ -11,52 +11,9 @@ use pam_render::sensor::{noisy_depth, noisy_rgb};
 use scenes::preset::{DepthNoiseModel, DepthSensor, Range, RgbSensor, Sensor};
 use scenes::{Intrinsics, Mesh, Pose};
 
-fn plane(s: f32) -> Mesh {
-    Mesh {
-        positions: vec![
-            Vec3::new(-s, -s, 0.0),
-            Vec3::new(s, -s, 0.0),
-            Vec3::new(s, s, 0.0),
-            Vec3::new(-s, s, 0.0),
-        ],
-        triangles: vec![[0, 1, 2], [0, 2, 3]],
-        ..Default::default()
-    }
-    .finish(std::path::Path::new("plane"))
-    .unwrap()
-}
+mod common;
+use common::{box_mesh, plane_mesh};
 
-fn cube(h: f32) -> Mesh {
-    let positions = (0..8)
-        .map(|i| {
-            Vec3::new(
-                if i & 1 == 0 { -h } else { h },
-                if i & 2 == 0 { -h } else { h },
-                if i & 4 == 0 { -h } else { h },
-            )
-        })
-        .collect();
-    let quads = [
-        [0, 2, 3, 1],
-        [4, 5, 7, 6],
-        [0, 1, 5, 4],
-        [2, 6, 7, 3],
-        [0, 4, 6, 2],
-        [1, 3, 7, 5],
-    ];
-    Mesh {
-        positions,
-        triangles: quads
-            .iter()
-            .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
-            .collect(),
-        ..Default::default()
-    }
-    .finish(std::path::Path::new("cube"))
-    .unwrap()
-}
-
-/// A camera at `eye` looking at `target` (world +Y up in the image when looking down).
 fn camera(w: u32, h: u32, f: f64, eye: DVec3, target: DVec3) -> Camera {
     let z = (target - eye).normalize();
     let up = if z.cross(DVec3::Z).length() < 1e-9 {
@@ -138,7 +95,11 @@ fn box_on_plane() -> (Vec<Mesh>, Vec<(usize, Affine3A)>, Camera) {
         (0, Affine3A::IDENTITY),
         (1, Affine3A::from_translation(Vec3::new(0.0, 0.0, 50.0))),
     ];
-    (vec![plane(1000.0), cube(50.0)], placed, cam)
+    (
+        vec![plane_mesh(1000.0), box_mesh(Vec3::splat(50.0))],
+        placed,
+        cam,
+    )
 }
 
 #[test]
@@ -166,7 +127,7 @@ fn depth_noise_has_the_configured_sigma() {
         let cam = overhead(z);
         let expect = sigma * (z / 1000.0f64).powf(exponent);
         with_scene(
-            &[plane(3000.0)],
+            &[plane_mesh(3000.0)],
             &[(0, Affine3A::IDENTITY)],
             &cam,
             |g, inst| {
@@ -193,7 +154,7 @@ fn grazing_dropout_removes_only_pixels_beyond_the_threshold() {
         grazing_dropout_deg: 60.0,
         ..Default::default()
     };
-    with_scene(&[plane(3000.0)], &[(0, tilt)], &cam, |g, inst| {
+    with_scene(&[plane_mesh(3000.0)], &[(0, tilt)], &cam, |g, inst| {
         let d = noisy_depth(g, inst, &cam, &sensor, 1).unwrap();
         let n = (tilt.transform_vector3(Vec3::Z)).as_dvec3();
         let c2w = cam.world_to_camera.inverse();
@@ -256,7 +217,7 @@ fn edge_dropout_removes_pixels_at_depth_jumps() {
 fn range_random_dropout_and_quantisation() {
     let cam = overhead(1500.0);
     with_scene(
-        &[plane(3000.0)],
+        &[plane_mesh(3000.0)],
         &[(0, Affine3A::IDENTITY)],
         &cam,
         |g, inst| {
@@ -302,7 +263,7 @@ fn kinect_depth_lies_on_the_disparity_lattice() {
         ..Default::default()
     };
     with_scene(
-        &[plane(3000.0)],
+        &[plane_mesh(3000.0)],
         &[(0, Affine3A::IDENTITY)],
         &cam,
         |g, inst| {
@@ -409,7 +370,7 @@ fn exposure_white_balance_and_blur() {
 fn bad_parameters_are_errors() {
     let cam = overhead(1000.0);
     with_scene(
-        &[plane(3000.0)],
+        &[plane_mesh(3000.0)],
         &[(0, Affine3A::IDENTITY)],
         &cam,
         |g, inst| {

@@ -13,43 +13,19 @@ use pam_render::shade::{ShadeSettings, shade_view, to_srgb8};
 use scenes::mesh::Texture;
 use scenes::{Intrinsics, Mesh, Pose};
 
+mod common;
+
 const MATTE: Material = Material {
     specular: 0.0,
     roughness: 0.5,
     tint: Vec3::ONE,
 };
 
-/// An axis-aligned box mesh centred at the origin with half-extents `h` (mm).
-fn box_mesh(h: Vec3) -> Mesh {
-    let positions = (0..8)
-        .map(|i| {
-            Vec3::new(
-                if i & 1 == 0 { -h.x } else { h.x },
-                if i & 2 == 0 { -h.y } else { h.y },
-                if i & 4 == 0 { -h.z } else { h.z },
-            )
-        })
-        .collect();
-    let quads = [
-        [0, 2, 3, 1],
-        [4, 5, 7, 6],
-        [0, 1, 5, 4],
-        [2, 6, 7, 3],
-        [0, 4, 6, 2],
-        [1, 3, 7, 5],
-    ];
-    let triangles = quads
-        .iter()
-        .flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]])
-        .collect();
-    Mesh {
-        positions,
-        triangles,
-        colors: Some(vec![[255, 255, 255]; 8]),
-        ..Default::default()
-    }
-    .finish(std::path::Path::new("box"))
-    .unwrap()
+/// A white box centred at the origin with half-extents `h` (mm).
+fn white_box(h: Vec3) -> Mesh {
+    let mut m = common::box_mesh(h);
+    m.colors = Some(vec![[255, 255, 255]; m.positions.len()]);
+    m
 }
 
 /// A rectangle in z = 0 over `[x0, x1] x [y0, y1]` (mm), facing +Z, of one vertex colour.
@@ -242,7 +218,7 @@ fn box_scene() -> Scene {
     Scene {
         meshes: vec![
             plane(-1500.0, 1500.0, -1500.0, 1500.0, [255; 3]),
-            box_mesh(Vec3::splat(50.0)),
+            white_box(Vec3::splat(50.0)),
         ],
         placed: vec![
             (0, Affine3A::IDENTITY, MATTE),

@@ -36,6 +36,16 @@ pub struct FrameSettings {
     pub sensor: Sensor,
 }
 
+impl FrameSettings {
+    /// The settings a preset's `[render]` and `[sensor]` tables ask for.
+    pub fn from_preset(preset: &scenes::preset::Preset) -> FrameSettings {
+        FrameSettings {
+            shade: ShadeSettings::from_preset(&preset.render),
+            sensor: preset.sensor.clone(),
+        }
+    }
+}
+
 /// A rendered frame.
 pub struct Frame {
     pub rgb: RgbImage,

@@ -7,7 +7,7 @@
 //! run; a complete frame is never rewritten.
 
 use std::collections::BTreeSet;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::mpsc::SyncSender;
 use std::time::Instant;
 
@@ -24,7 +24,6 @@ use crate::compose::Composer;
 use crate::frame::{Frame, FrameSettings, PreparedScene, SceneGeometry};
 use crate::library::ModelLibrary;
 use crate::models::load_run_models;
-use crate::shade::ShadeSettings;
 
 /// What to render.
 #[derive(Debug, Clone)]
@@ -181,10 +180,7 @@ pub fn run_job(cfg: &JobConfig) -> Result<JobSummary> {
     let library = ModelLibrary::build(run_models.targets.objects, run_models.distractors);
     summary.stages.bvh_build_ms = t.elapsed().as_secs_f64() * 1e3;
     let composer = Composer::new(&library)?;
-    let settings = FrameSettings {
-        shade: ShadeSettings::from_preset(&preset.render),
-        sensor: preset.sensor.clone(),
-    };
+    let settings = FrameSettings::from_preset(preset);
     let views = preset.camera.views_per_scene;
     let my_scenes: Vec<u32> = (shard_i..cfg.scenes).step_by(shard_n as usize).collect();
     // Which frames are already complete, and a refusal before anything is rendered.
@@ -408,9 +404,4 @@ fn progress_bar(show: bool, len: u64) -> ProgressBar {
         .progress_chars("=> "),
     );
     bar
-}
-
-/// The dataset root's manifest path (for tools that inspect a dataset).
-pub fn manifest_path(out: &Path) -> PathBuf {
-    out.join(MANIFEST)
 }

@@ -11,7 +11,6 @@ use crate::compose::Composer;
 use crate::frame::{Frame, FrameSettings, PreparedScene, SceneGeometry};
 use crate::library::ModelLibrary;
 use crate::models::load_run_models;
-use crate::shade::ShadeSettings;
 
 /// Which frame to preview.
 #[derive(Debug, Clone)]
@@ -38,10 +37,7 @@ pub fn render_single_frame(cfg: &PreviewConfig) -> Result<Frame> {
     let layout = composer.compose(preset, cfg.seed, cfg.scene as u64)?;
     let geometry = SceneGeometry::new(&layout);
     let prepared = PreparedScene::new(&library, &layout, &geometry);
-    let settings = FrameSettings {
-        shade: ShadeSettings::from_preset(&preset.render),
-        sensor: preset.sensor.clone(),
-    };
+    let settings = FrameSettings::from_preset(preset);
     prepared.render(
         &layout.views[cfg.view as usize],
         &settings,

@@ -31,12 +31,18 @@ pub mod purpose {
     pub const USER: u64 = 100;
 }
 
-/// splitmix64's finaliser: a bijection of `u64` whose output bits each depend on every input bit.
-pub fn splitmix64(x: u64) -> u64 {
-    let mut z = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
+/// The SplitMix64 finaliser: a bijection of `u64` whose output bits each depend on every
+/// input bit. The per-pixel samplers of shading use it directly.
+#[inline]
+pub fn mix64(mut z: u64) -> u64 {
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
     z ^ (z >> 31)
+}
+
+/// One splitmix64 output: the golden-ratio increment, then [`mix64`].
+pub fn splitmix64(x: u64) -> u64 {
+    mix64(x.wrapping_add(0x9E37_79B9_7F4A_7C15))
 }
 
 /// Hashes a sequence of values into one (order matters).

@@ -9,13 +9,7 @@
 
 use glam::Vec2;
 
-/// The SplitMix64 finaliser: a bijective 64-bit mix with full avalanche.
-#[inline]
-pub fn mix64(mut z: u64) -> u64 {
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
-}
+pub use crate::compose::rng::mix64;
 
 /// A hash of three words; distinct triples give unrelated outputs.
 #[inline]

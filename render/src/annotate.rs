@@ -10,7 +10,7 @@
 use image::GrayImage;
 use rayon::prelude::*;
 use scenes::Pose;
-use scenes::bop::{DepthMm, GtEntry, GtInfo, bbox_xywh, visib_fract};
+use scenes::bop::{DepthMm, GtEntry, GtInfo};
 
 use crate::accel::SceneAccel;
 use crate::camera::Camera;
@@ -68,10 +68,9 @@ pub fn annotate_view(
         .map(|(t, visible)| {
             let sil = Silhouette::trace(accel, camera, gbuffer, t.instance);
             let mut mask = GrayImage::new(w, h);
-            let (mut all, mut valid) = (0u64, 0u64);
+            let mut valid = 0u64;
             let mut silhouette_px = Vec::new();
             for (u, v) in sil.pixels() {
-                all += 1;
                 if u >= 0 && v >= 0 && (u as u32) < w && (v as u32) < h {
                     mask.put_pixel(u as u32, v as u32, image::Luma([255]));
                     if sensor_depth_mm.get_pixel(u as u32, v as u32)[0] > 0.0 {
@@ -84,22 +83,11 @@ pub fn annotate_view(
             for &i in visible {
                 mask_visib.as_mut()[i as usize] = 255;
             }
-            let px_count_visib = visible.len() as u64;
-            // BOP: both boxes are -1 when nothing is visible; bbox_obj is not clipped.
-            let (bbox_obj, bbox_visib) = if px_count_visib > 0 {
-                let vis = visible.iter().map(|&i| ((i % w) as i32, (i / w) as i32));
-                (bbox_xywh(silhouette_px), bbox_xywh(vis))
-            } else {
-                ([-1; 4], [-1; 4])
-            };
-            let info = GtInfo {
-                bbox_obj,
-                bbox_visib,
-                px_count_all: all,
-                px_count_valid: valid,
-                px_count_visib,
-                visib_fract: visib_fract(px_count_visib, all),
-            };
+            let visible_px: Vec<(i32, i32)> = visible
+                .iter()
+                .map(|&i| ((i % w) as i32, (i / w) as i32))
+                .collect();
+            let info = GtInfo::from_pixels(&silhouette_px, &visible_px, valid);
             let gt = GtEntry {
                 obj_id: t.obj_id,
                 pose: camera.world_to_camera.compose(&t.model_to_world),

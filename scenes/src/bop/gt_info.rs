@@ -114,28 +114,47 @@ impl GtInfo {
         };
         let in_image = |(x, y): (i32, i32)| x >= 0 && y >= 0 && (x as u32) < w && (y as u32) < h;
 
-        let px_count_all = nonzero(silhouette).count() as u64;
-        let px_count_valid = nonzero(silhouette)
-            .map(to_image)
-            .filter(|&p| in_image(p) && depth_mm.get_pixel(p.0 as u32, p.1 as u32)[0] > 0.0)
+        let silhouette_px: Vec<(i32, i32)> = nonzero(silhouette).map(to_image).collect();
+        let px_count_valid = silhouette_px
+            .iter()
+            .filter(|&&p| in_image(p) && depth_mm.get_pixel(p.0 as u32, p.1 as u32)[0] > 0.0)
             .count() as u64;
-        let px_count_visib = nonzero(mask_visib).count() as u64;
+        let visible_px: Vec<(i32, i32)> = nonzero(mask_visib)
+            .map(|(x, y)| (x as i32, y as i32))
+            .collect();
+        Ok(GtInfo::from_pixels(
+            &silhouette_px,
+            &visible_px,
+            px_count_valid,
+        ))
+    }
+
+    /// The entry from the pixels themselves, in image coordinates: the whole silhouette (parts
+    /// outside the image included), the visible pixels, and how many silhouette pixels have
+    /// non-zero depth. Both boxes are `[-1, -1, -1, -1]` when nothing is visible, as in BOP.
+    pub fn from_pixels(
+        silhouette: &[(i32, i32)],
+        visible: &[(i32, i32)],
+        px_count_valid: u64,
+    ) -> GtInfo {
+        let px_count_all = silhouette.len() as u64;
+        let px_count_visib = visible.len() as u64;
         let (bbox_obj, bbox_visib) = if px_count_visib > 0 {
             (
-                bbox_xywh(nonzero(silhouette).map(to_image)),
-                bbox_xywh(nonzero(mask_visib).map(|(x, y)| (x as i32, y as i32))),
+                bbox_xywh(silhouette.iter().copied()),
+                bbox_xywh(visible.iter().copied()),
             )
         } else {
             ([-1; 4], [-1; 4])
         };
-        Ok(GtInfo {
+        GtInfo {
             bbox_obj,
             bbox_visib,
             px_count_all,
             px_count_valid,
             px_count_visib,
             visib_fract: visib_fract(px_count_visib, px_count_all),
-        })
+        }
     }
 }
 

@@ -176,11 +176,7 @@ impl CameraEntry {
 /// The whole `scene_camera.json` for these entries, in bop_toolkit's layout.
 pub fn scene_camera_to_json(entries: &BTreeMap<u32, CameraEntry>) -> Result<String> {
     let file = Path::new(super::layout::SCENE_CAMERA_JSON);
-    let lines = entries
-        .iter()
-        .map(|(id, e)| e.json_line(file, *id))
-        .collect::<Result<Vec<_>>>()?;
-    Ok(json::layout(&lines))
+    json::scene_file(entries, |id, e| e.json_line(file, id))
 }
 
 /// Reads `scene_camera.json`: image id -> entry. `view_level` and other extra keys are ignored.

@@ -50,11 +50,7 @@ pub(crate) fn gt_line(file: &Path, im_id: u32, entries: &[GtEntry]) -> Result<St
 /// The whole `scene_gt.json` for these entries, in bop_toolkit's layout.
 pub fn scene_gt_to_json(entries: &BTreeMap<u32, Vec<GtEntry>>) -> Result<String> {
     let file = Path::new(super::layout::SCENE_GT_JSON);
-    let lines = entries
-        .iter()
-        .map(|(id, e)| gt_line(file, *id, e))
-        .collect::<Result<Vec<_>>>()?;
-    Ok(json::layout(&lines))
+    json::scene_file(entries, |id, e| gt_line(file, id, e))
 }
 
 /// Reads `scene_gt.json`: image id -> its annotated instances, in file order.

@@ -170,11 +170,7 @@ pub(crate) fn gt_info_line(file: &Path, im_id: u32, entries: &[GtInfo]) -> Resul
 /// The whole `scene_gt_info.json` for these entries, in bop_toolkit's layout.
 pub fn scene_gt_info_to_json(entries: &BTreeMap<u32, Vec<GtInfo>>) -> Result<String> {
     let file = Path::new(super::layout::SCENE_GT_INFO_JSON);
-    let lines = entries
-        .iter()
-        .map(|(id, e)| gt_info_line(file, *id, e))
-        .collect::<Result<Vec<_>>>()?;
-    Ok(json::layout(&lines))
+    json::scene_file(entries, |id, e| gt_info_line(file, id, e))
 }
 
 /// Reads `scene_gt_info.json`: image id -> entries aligned with `scene_gt.json`.

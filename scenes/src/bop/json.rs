@@ -73,6 +73,19 @@ pub(crate) fn entry_line(file: &Path, key: &str, value: &impl Serialize) -> Resu
     Ok(format!("  \"{key}\": {json}"))
 }
 
+/// A whole per-scene file (`scene_camera`, `scene_gt`, `scene_gt_info`): one line per image,
+/// in image-id order, made by `line`.
+pub(crate) fn scene_file<T>(
+    entries: &std::collections::BTreeMap<u32, T>,
+    line: impl Fn(u32, &T) -> Result<String>,
+) -> Result<String> {
+    let lines = entries
+        .iter()
+        .map(|(id, e)| line(*id, e))
+        .collect::<Result<Vec<_>>>()?;
+    Ok(layout(&lines))
+}
+
 /// Joins entry lines into the whole file, exactly as `save_json` lays out a dict.
 pub(crate) fn layout<'a>(lines: impl IntoIterator<Item = &'a String>) -> String {
     let mut out = String::from("{\n");

@@ -10,12 +10,9 @@ use scenes::Result;
 use scenes::preset::{ObjectSet, Preset};
 use serde::Serialize;
 
-use crate::compose::Composer;
-use crate::frame::{PreparedScene, SceneGeometry};
+use crate::frame::{PreparedScene, with_scene};
 use crate::gbuffer::GBuffer;
 use crate::job::{JobConfig, StageTimes, run_job};
-use crate::library::ModelLibrary;
-use crate::models::load_run_models;
 
 /// What to measure.
 #[derive(Debug, Clone)]
@@ -98,19 +95,24 @@ pub fn run_bench(cfg: &BenchConfig) -> Result<BenchReport> {
     preset.camera.views_per_scene = views;
 
     // Primary rays on the first view of the first scene.
-    let models = load_run_models(&preset, cfg.models_dir.as_deref())?;
-    let library = ModelLibrary::build(models.targets.objects, models.distractors);
-    let composer = Composer::new(&library)?;
-    let layout = composer.compose(&preset, 0, 0)?;
-    let geometry = SceneGeometry::new(&layout);
-    let prepared = PreparedScene::new(&library, &layout, &geometry);
-    let primary_mrays_per_s = primary_rays(&prepared, &layout.views[0].camera);
-    let objects_per_scene = layout.objects.len() as f64;
-    let triangles_per_scene = layout
-        .objects
-        .iter()
-        .map(|o| library.models[o.model].blas.triangle_count())
-        .sum::<usize>() as f64;
+    let (primary_mrays_per_s, objects_per_scene, triangles_per_scene) = with_scene(
+        &preset,
+        cfg.models_dir.as_deref(),
+        0,
+        0,
+        |library, layout, prepared| {
+            let triangles: usize = layout
+                .objects
+                .iter()
+                .map(|o| library.models[o.model].blas.triangle_count())
+                .sum();
+            Ok((
+                primary_rays(prepared, &layout.views[0].camera),
+                layout.objects.len() as f64,
+                triangles as f64,
+            ))
+        },
+    )?;
 
     let tmp = tempfile_dir()?;
     let job = JobConfig {

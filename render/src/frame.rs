@@ -198,3 +198,21 @@ impl<'a> PreparedScene<'a> {
         })
     }
 }
+
+/// Loads the preset's models, composes scene `scene_index` and hands the prepared scene to
+/// `f`: what a single-scene tool (preview, bench) needs without running a dataset job.
+pub fn with_scene<R>(
+    preset: &scenes::preset::Preset,
+    models_dir: Option<&std::path::Path>,
+    run_seed: u64,
+    scene_index: u64,
+    f: impl FnOnce(&ModelLibrary, &SceneLayout, &PreparedScene) -> Result<R>,
+) -> Result<R> {
+    let models = crate::models::load_run_models(preset, models_dir)?;
+    let library = ModelLibrary::build(models.targets.objects, models.distractors);
+    let composer = crate::compose::Composer::new(&library)?;
+    let layout = composer.compose(preset, run_seed, scene_index)?;
+    let geometry = SceneGeometry::new(&layout);
+    let prepared = PreparedScene::new(&library, &layout, &geometry);
+    f(&library, &layout, &prepared)
+}

@@ -7,10 +7,7 @@ use image::{Rgb, RgbImage};
 use scenes::preset::Preset;
 use scenes::{Error, Result};
 
-use crate::compose::Composer;
-use crate::frame::{Frame, FrameSettings, PreparedScene, SceneGeometry};
-use crate::library::ModelLibrary;
-use crate::models::load_run_models;
+use crate::frame::{Frame, FrameSettings, with_scene};
 
 /// Which frame to preview.
 #[derive(Debug, Clone)]
@@ -31,19 +28,21 @@ pub fn render_single_frame(cfg: &PreviewConfig) -> Result<Frame> {
             cfg.view, preset.camera.views_per_scene
         )));
     }
-    let models = load_run_models(preset, cfg.models_dir.as_deref())?;
-    let library = ModelLibrary::build(models.targets.objects, models.distractors);
-    let composer = Composer::new(&library)?;
-    let layout = composer.compose(preset, cfg.seed, cfg.scene as u64)?;
-    let geometry = SceneGeometry::new(&layout);
-    let prepared = PreparedScene::new(&library, &layout, &geometry);
     let settings = FrameSettings::from_preset(preset);
-    prepared.render(
-        &layout.views[cfg.view as usize],
-        &settings,
+    with_scene(
+        preset,
+        cfg.models_dir.as_deref(),
         cfg.seed,
         cfg.scene as u64,
-        cfg.view as u64,
+        |_, layout, prepared| {
+            prepared.render(
+                &layout.views[cfg.view as usize],
+                &settings,
+                cfg.seed,
+                cfg.scene as u64,
+                cfg.view as u64,
+            )
+        },
     )
 }
 

@@ -15,3 +15,7 @@
 //!
 //! Units: millimetres at the API and in files (BOP convention), metres inside the network
 //! (DenseFusion convention).
+
+pub mod error;
+
+pub use error::{InferError, Result};

@@ -1,0 +1,1 @@
+//! One module per `pam-infer` subcommand: its clap arguments and its `run`.

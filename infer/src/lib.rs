@@ -19,3 +19,6 @@
 pub mod error;
 
 pub use error::{InferError, Result};
+pub mod model;
+pub mod weights;
+pub mod poses;

@@ -1,0 +1,200 @@
+//! The estimator (DenseFusion's `PoseNet`): colour encoder, dense fusion and three per-point
+//! heads predicting, for every sampled point, an unnormalised quaternion, a translation offset
+//! (metres; the point's hypothesis is `p_i + t_i`) and a confidence.
+
+use burn::prelude::*;
+use burn::tensor::activation::{relu, sigmoid};
+
+use super::fusion::{FusionConfig, PoseNetFeat};
+use super::layers::{Pointwise, PointwiseConfig};
+use super::pam::{Pam, PamConfig, PamPaths};
+use super::psp::{EncoderConfig, PspNet};
+use super::sites::PamSite;
+
+/// The estimator's configuration. `PoseNetConfig::new(num_points, num_objects)` is PAM with
+/// r = 16 in Layout A on DenseFusion's widths; [`PoseNetConfig::densefusion`] is the base.
+#[derive(Config, Debug, PartialEq)]
+pub struct PoseNetConfig {
+    /// Points sampled per object (DenseFusion: 500 for LineMod, 1000 for YCB-Video).
+    pub num_points: usize,
+    /// Object classes K the heads predict for.
+    pub num_objects: usize,
+    #[config(default = "EncoderConfig::new()")]
+    pub encoder: EncoderConfig,
+    #[config(default = "FusionConfig::new()")]
+    pub fusion: FusionConfig,
+    /// Widths of conv1, conv2, conv3 in each head.
+    #[config(default = "[640, 256, 128]")]
+    pub head: [usize; 3],
+    #[config(default = "PamConfig::new()")]
+    pub pam: PamConfig,
+    /// Where the PAMs go.
+    #[config(default = "PamSite::layout_a()")]
+    pub sites: Vec<PamSite>,
+}
+
+impl PoseNetConfig {
+    /// DenseFusion's PoseNet, no attention.
+    pub fn densefusion(num_points: usize, num_objects: usize) -> Self {
+        PoseNetConfig::new(num_points, num_objects).with_sites(Vec::new())
+    }
+
+    /// The sites that get a module (none when the PAM config has no paths).
+    pub fn active_sites(&self) -> Vec<PamSite> {
+        if self.pam.paths == PamPaths::None {
+            Vec::new()
+        } else {
+            self.sites.clone()
+        }
+    }
+
+    pub fn init(&self, device: &Device) -> PoseNet {
+        let sites = self.active_sites();
+        let feat = PoseNetFeat::new(
+            &self.fusion,
+            self.encoder.embedding,
+            false,
+            PamSite::fusion(&sites),
+            &self.pam,
+            device,
+        );
+        let c_in = self.fusion.out_channels();
+        let pams = PamSite::head(&sites);
+        let head = |per_object: usize| {
+            Head::new(c_in, self.head, per_object * self.num_objects, pams, &self.pam, device)
+        };
+        PoseNet {
+            cnn: self.encoder.init(device),
+            feat,
+            head_r: head(4),
+            head_t: head(3),
+            head_c: head(1),
+            num_objects: self.num_objects,
+        }
+    }
+}
+
+/// One per-point head: three 1x1 convs with ReLU (each optionally followed by a PAM) and an
+/// output conv.
+#[derive(Module, Debug)]
+pub struct Head {
+    pub conv1: Pointwise,
+    pub conv2: Pointwise,
+    pub conv3: Pointwise,
+    pub conv4: Pointwise,
+    pub pam1: Option<Pam>,
+    pub pam2: Option<Pam>,
+    pub pam3: Option<Pam>,
+}
+
+impl Head {
+    fn new(
+        c_in: usize,
+        widths: [usize; 3],
+        c_out: usize,
+        pams: [bool; 3],
+        pam: &PamConfig,
+        device: &Device,
+    ) -> Self {
+        let [w1, w2, w3] = widths;
+        let pam_at = |on: bool, c: usize| on.then(|| pam.init(c, device));
+        Head {
+            conv1: PointwiseConfig::new(c_in, w1).init(device),
+            conv2: PointwiseConfig::new(w1, w2).init(device),
+            conv3: PointwiseConfig::new(w2, w3).init(device),
+            conv4: PointwiseConfig::new(w3, c_out).init(device),
+            pam1: pam_at(pams[0], w1),
+            pam2: pam_at(pams[1], w2),
+            pam3: pam_at(pams[2], w3),
+        }
+    }
+
+    /// `[B, C, N] -> [B, out, N]`.
+    pub fn forward(&self, x: Tensor<3>) -> Tensor<3> {
+        let mut x = x;
+        for (conv, pam) in [
+            (&self.conv1, &self.pam1),
+            (&self.conv2, &self.pam2),
+            (&self.conv3, &self.pam3),
+        ] {
+            x = relu(conv.forward(x));
+            if let Some(pam) = pam {
+                x = pam.forward(x);
+            }
+        }
+        self.conv4.forward(x)
+    }
+}
+
+/// Per-point predictions for the selected object of each batch item.
+#[derive(Debug, Clone)]
+pub struct PoseOutput {
+    /// Unnormalised quaternions (w, x, y, z), `[B, N, 4]`.
+    pub rotation: Tensor<3>,
+    /// Translation offsets in metres, `[B, N, 3]`: point i's hypothesis is `points_i + t_i`.
+    pub translation: Tensor<3>,
+    /// Confidences in (0, 1), `[B, N, 1]`.
+    pub confidence: Tensor<3>,
+    /// The gathered colour embedding, `[B, E, N]`, input to the refiner.
+    pub embedding: Tensor<3>,
+}
+
+/// The estimator network.
+#[derive(Module, Debug)]
+pub struct PoseNet {
+    pub cnn: PspNet,
+    pub feat: PoseNetFeat,
+    pub head_r: Head,
+    pub head_t: Head,
+    pub head_c: Head,
+    pub num_objects: usize,
+}
+
+/// `x [B, K * per, N]` -> the rows of object `obj[b]`, transposed to `[B, N, per]`.
+pub(crate) fn select_object(x: Tensor<3>, obj: Tensor<1, Int>, k: usize) -> Tensor<3> {
+    let [b, c, n] = x.dims();
+    let per = c / k;
+    let index = obj.reshape([b, 1, 1, 1]).expand([b, 1, per, n]);
+    x.reshape([b, k, per, n])
+        .gather(1, index)
+        .reshape([b, per, n])
+        .swap_dims(1, 2)
+}
+
+impl PoseNet {
+    /// Colour embedding of a batch of same-size crops at the chosen pixels:
+    /// `image [B, 3, H, W]` (DenseFusion-normalised), `choose [B, N]` (flat row-major indices
+    /// into the crop) -> `[B, E, N]`.
+    pub fn embed(&self, image: Tensor<4>, choose: Tensor<2, Int>) -> Tensor<3> {
+        let emb = self.cnn.forward(image);
+        let [b, e, h, w] = emb.dims();
+        let [_, n] = choose.dims();
+        let index = choose.reshape([b, 1, n]).expand([b, e, n]);
+        emb.reshape([b, e, h * w]).gather(2, index)
+    }
+
+    /// The point part: `points [B, N, 3]` (metres, camera frame), `emb [B, E, N]`,
+    /// `obj [B]` (class index) -> per-point predictions.
+    pub fn estimate(&self, points: Tensor<3>, emb: Tensor<3>, obj: Tensor<1, Int>) -> PoseOutput {
+        let x = self.feat.forward(points.swap_dims(1, 2), emb.clone());
+        let k = self.num_objects;
+        PoseOutput {
+            rotation: select_object(self.head_r.forward(x.clone()), obj.clone(), k),
+            translation: select_object(self.head_t.forward(x.clone()), obj.clone(), k),
+            confidence: select_object(sigmoid(self.head_c.forward(x)), obj, k),
+            embedding: emb.detach(),
+        }
+    }
+
+    /// DenseFusion's `PoseNet.forward` for a batch of same-size crops.
+    pub fn forward(
+        &self,
+        image: Tensor<4>,
+        points: Tensor<3>,
+        choose: Tensor<2, Int>,
+        obj: Tensor<1, Int>,
+    ) -> PoseOutput {
+        let emb = self.embed(image, choose);
+        self.estimate(points, emb, obj)
+    }
+}

@@ -22,3 +22,6 @@ pub use error::{InferError, Result};
 pub mod model;
 pub mod weights;
 pub mod poses;
+pub mod backend;
+pub mod bench;
+pub mod params;

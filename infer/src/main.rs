@@ -9,7 +9,10 @@ mod cli;
 const EXAMPLES: &str = "\
 Examples:
   # parameter counts of the base network and of PAM at r = 4 ... 64, beside the paper's Table I
-  pam-infer params";
+  pam-infer params
+
+  # latency per object, estimator + 2 refinement iterations, full-size and CPU-sized networks
+  pam-infer bench --points 500,1000 --crop 120 160 --json";
 
 /// Fixed-weight 6D pose estimation with the PAM network (DenseFusion + point-wise attention).
 #[derive(Parser, Debug)]
@@ -20,7 +23,12 @@ struct Cli {
 }
 
 #[derive(Subcommand, Debug)]
-enum Command {}
+enum Command {
+    /// Parameter counts of the base network and of PAM at r = 4 ... 64, beside the paper.
+    Params(cli::params::ParamsArgs),
+    /// Latency per object of the estimator + refinement on fixed inputs.
+    Bench(cli::bench::BenchArgs),
+}
 
 fn main() -> ExitCode {
     tracing_subscriber::fmt()
@@ -31,7 +39,10 @@ fn main() -> ExitCode {
         .with_writer(std::io::stderr)
         .init();
     let cli = Cli::parse();
-    let result: pam_infer::Result<()> = match cli.command {};
+    let result = match cli.command {
+        Command::Params(args) => cli::params::run(args),
+        Command::Bench(args) => cli::bench::run(args),
+    };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(err) => {

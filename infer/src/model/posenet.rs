@@ -31,12 +31,63 @@ pub struct PoseNetConfig {
     /// Where the PAMs go.
     #[config(default = "PamSite::layout_a()")]
     pub sites: Vec<PamSite>,
+    /// Scale applied to the DenseFusion crop before the colour encoder (1.0: none). Crops are
+    /// multiples of 40 pixels and the encoder needs multiples of 8, so this must be a multiple
+    /// of 0.2. The point sampling stays at full resolution; each point reads the embedding of
+    /// the scaled pixel it falls in.
+    #[config(default = 1.0)]
+    pub crop_scale: f64,
 }
 
 impl PoseNetConfig {
     /// DenseFusion's PoseNet, no attention.
     pub fn densefusion(num_points: usize, num_objects: usize) -> Self {
         PoseNetConfig::new(num_points, num_objects).with_sites(Vec::new())
+    }
+
+    /// The CPU-sized network: the same PAM structure (Layout A, r = 16) on a half-width encoder
+    /// and fusion trunk, quarter-width heads and a 0.4x crop (120x160 -> 48x64), for users
+    /// without a GPU and for quick training runs.
+    pub fn cpu(num_points: usize, num_objects: usize) -> Self {
+        PoseNetConfig::new(num_points, num_objects)
+            .with_encoder(
+                EncoderConfig::new()
+                    .with_width(32)
+                    .with_psp_out(256)
+                    .with_up([64, 32, 32])
+                    .with_unused_classifier(false),
+            )
+            .with_fusion(FusionConfig::new().with_c1(32).with_c2(64).with_c5(256).with_c6(512))
+            .with_head([160, 64, 32])
+            .with_crop_scale(0.4)
+    }
+
+    /// Checks what the types cannot: the crop scale and the PAM reduction.
+    pub fn validate(&self) -> Result<(), String> {
+        let steps = self.crop_scale / 0.2;
+        if !(self.crop_scale > 0.0 && self.crop_scale <= 1.0 && (steps - steps.round()).abs() < 1e-9) {
+            return Err(format!(
+                "crop_scale {}: expected one of 0.2, 0.4, 0.6, 0.8, 1.0 (crops are multiples of 40 \
+                 pixels, the encoder needs multiples of 8)",
+                self.crop_scale
+            ));
+        }
+        if self.pam.reduction == 0 {
+            return Err("pam.reduction: expected at least 1".into());
+        }
+        if self.num_objects == 0 || self.num_points == 0 {
+            return Err("num_objects and num_points: expected at least 1".into());
+        }
+        Ok(())
+    }
+
+    /// The refiner that goes with this estimator (same fusion widths and embedding).
+    pub fn matching_refiner(&self) -> super::refiner::PoseRefineNetConfig {
+        super::refiner::PoseRefineNetConfig::new(self.num_points, self.num_objects)
+            .with_embedding(self.encoder.embedding)
+            .with_fusion(self.fusion.clone())
+            .with_head(if self.fusion == FusionConfig::new() { [512, 128] } else { [self.fusion.c6 / 2, 64] })
+            .with_pam(self.pam.clone())
     }
 
     /// The sites that get a module (none when the PAM config has no paths).

@@ -17,5 +17,6 @@
 //! (DenseFusion convention).
 
 pub mod error;
+pub mod pipeline;
 
 pub use error::{InferError, Result};

@@ -17,6 +17,7 @@
 //! (DenseFusion convention).
 
 pub mod error;
+pub mod pipeline;
 
 pub use error::{InferError, Result};
 pub mod model;

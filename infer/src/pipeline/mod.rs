@@ -6,12 +6,14 @@
 //! [`outcome`] says why an object got no pose.
 
 pub mod crop;
+pub mod estimate;
 pub mod frame;
 pub mod normalise;
 pub mod outcome;
 pub mod points;
 
 pub use crop::{PixelBox, densefusion_crop};
+pub use estimate::{Estimated, EstimatorOptions, ObjectEstimate, ObjectRequest, PoseEstimator};
 pub use frame::{ObjectHint, RgbdFrame};
 pub use normalise::normalised_crop;
 pub use outcome::NotEstimated;

@@ -23,6 +23,13 @@ pub enum NotEstimated {
     /// frame, ...): the text names what was given and what was expected.
     #[error("invalid input: {0}")]
     InvalidInput(String),
+    /// No mask or box was given and the weights have no segmentation network, or the
+    /// segmentation found no pixel of this object.
+    #[error("no mask or box for this object: {0}")]
+    NotDetected(String),
+    /// The network produced a non-finite pose (a NaN or infinite output).
+    #[error("the network's pose is not finite: {0}")]
+    NonFiniteOutput(String),
 }
 
 #[cfg(test)]

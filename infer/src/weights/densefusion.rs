@@ -201,3 +201,63 @@ pub fn load_refiner(
     let mut tensors = ckpt.translated(CheckpointKind::Refiner);
     named::load(config.init(device), &mut tensors, path, |_| false)
 }
+
+/// A weights folder's content from DenseFusion checkpoints: the base configuration with the
+/// checkpoint's K, DenseFusion's class list and symmetric objects for `dataset`, its point
+/// count (500 for LineMod, 1000 for YCB-Video) and camera.
+pub fn import(
+    estimator: &Path,
+    refiner: Option<&Path>,
+    dataset: scenes::catalogue::Dataset,
+    device: &burn::prelude::Device,
+) -> Result<super::Weights> {
+    use scenes::catalogue::Dataset;
+    let objects = super::card::densefusion_objects(dataset);
+    let ckpt = DenseFusionCheckpoint::read(estimator)?;
+    let k = ckpt.num_objects(estimator)?;
+    if k != objects.len() {
+        return Err(weights_error(
+            estimator,
+            format!(
+                "the heads have K = {k} classes, but DenseFusion's {dataset:?} list has {}",
+                objects.len()
+            ),
+        ));
+    }
+    let (num_points, camera, iterations) = match dataset {
+        Dataset::LineMod => (500, scenes::Intrinsics::LINEMOD, 4),
+        Dataset::YcbVideo => (1000, scenes::Intrinsics::YCBV_CAMERA_1, 2),
+    };
+    let config = PoseNetConfig::densefusion(num_points, k);
+    let est = load_estimator(&config, estimator, device)?;
+    let (refiner_config, refiner_net) = match refiner {
+        Some(path) => {
+            let rc = PoseRefineNetConfig::new(num_points, k);
+            let net = load_refiner(&rc, path, device)?;
+            (Some(rc), Some(net))
+        }
+        None => (None, None),
+    };
+    // File names only: the card travels with the weights, the user's folders do not.
+    let name = |p: &Path| p.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+    let mut inputs = vec![name(estimator)];
+    inputs.extend(refiner.map(name));
+    let mut card = super::ModelCard::new(
+        config,
+        refiner_config,
+        objects,
+        super::Provenance {
+            source: "densefusion-checkpoint".into(),
+            inputs,
+            training: Default::default(),
+            written_by: format!("pam-infer {}", env!("CARGO_PKG_VERSION")),
+        },
+    );
+    card.camera = Some(camera);
+    card.refine_iterations = iterations;
+    Ok(super::Weights {
+        card,
+        estimator: est,
+        refiner: refiner_net,
+    })
+}

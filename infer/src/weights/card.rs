@@ -1,0 +1,154 @@
+//! The model card: everything a weights folder needs besides the tensors, as `card.json`.
+//!
+//! It says which network the tensors belong to (the full configurations), which object each
+//! class index is (BOP id, name, symmetric or not), how inputs were prepared (points per object,
+//! the camera it was trained for), and where the weights came from.
+
+use std::path::Path;
+
+use scenes::Intrinsics;
+use scenes::catalogue::{Dataset, LM_BENCHMARK_IDS};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{InferError, Result};
+use crate::model::{PoseNetConfig, PoseRefineNetConfig};
+
+/// The card format this build writes and reads.
+pub const CARD_FORMAT: &str = "pam-weights/1";
+
+/// One object class of the heads.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CardObject {
+    /// Row of this object in the heads' K outputs.
+    pub class_index: usize,
+    /// BOP object id.
+    pub obj_id: u32,
+    pub name: String,
+    /// Trained with the symmetric (ADD-S) loss and evaluated with ADD-S.
+    pub symmetric: bool,
+}
+
+/// Where the weights came from.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Provenance {
+    /// `densefusion-checkpoint`, `pam-train`, `random-init`, ...
+    pub source: String,
+    /// Input files (checkpoints, dataset folders), as given by the user.
+    #[serde(default)]
+    pub inputs: Vec<String>,
+    /// Training run: seed, epochs, preset, final test distance, ... (free-form).
+    #[serde(default)]
+    pub training: serde_json::Map<String, serde_json::Value>,
+    /// The pam version that wrote the card.
+    pub written_by: String,
+}
+
+/// `card.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ModelCard {
+    pub format: String,
+    pub estimator: PoseNetConfig,
+    pub refiner: Option<PoseRefineNetConfig>,
+    /// Class index -> object.
+    pub objects: Vec<CardObject>,
+    /// The camera of the training data (inputs from other cameras work through their own
+    /// intrinsics; this is informative).
+    pub camera: Option<Intrinsics>,
+    /// Refinement iterations the pipeline runs by default.
+    pub refine_iterations: usize,
+    pub provenance: Provenance,
+}
+
+impl ModelCard {
+    /// A card for `estimator` and `refiner` over `objects`.
+    pub fn new(
+        estimator: PoseNetConfig,
+        refiner: Option<PoseRefineNetConfig>,
+        objects: Vec<CardObject>,
+        provenance: Provenance,
+    ) -> Self {
+        ModelCard {
+            format: CARD_FORMAT.to_string(),
+            estimator,
+            refiner,
+            objects,
+            camera: None,
+            refine_iterations: 2,
+            provenance,
+        }
+    }
+
+    /// Reads and checks `card.json`.
+    pub fn load(path: &Path) -> Result<Self> {
+        let card: ModelCard = scenes::io::read_json(path)?;
+        card.validate(path)?;
+        Ok(card)
+    }
+
+    /// Consistency of the card with itself; errors name the field.
+    pub fn validate(&self, path: &Path) -> Result<()> {
+        let fail = |place: &str, message: String| -> Result<()> {
+            Err(InferError::Scenes(scenes::Error::format(path, place, message)))
+        };
+        if self.format != CARD_FORMAT {
+            return fail(
+                "field \"format\"",
+                format!("`{}`: this build reads `{CARD_FORMAT}`", self.format),
+            );
+        }
+        if let Err(message) = self.estimator.validate() {
+            return fail("field \"estimator\"", message);
+        }
+        let k = self.estimator.num_objects;
+        if self.objects.len() != k {
+            return fail(
+                "field \"objects\"",
+                format!("{} objects, but the estimator has K = {k} classes", self.objects.len()),
+            );
+        }
+        for (i, o) in self.objects.iter().enumerate() {
+            if o.class_index != i {
+                return fail(
+                    &format!("field \"objects\"[{i}].class_index"),
+                    format!("{}: expected {i} (objects are listed in class order)", o.class_index),
+                );
+            }
+        }
+        if let Some(refiner) = &self.refiner {
+            if refiner.num_objects != k {
+                return fail(
+                    "field \"refiner\".num_objects",
+                    format!("{}: expected the estimator's {k}", refiner.num_objects),
+                );
+            }
+            if let Err(message) = refiner.validate() {
+                return fail("field \"refiner\".sites", message);
+            }
+        }
+        Ok(())
+    }
+
+    /// The class index of BOP object `obj_id`.
+    pub fn class_of(&self, obj_id: u32) -> Option<usize> {
+        self.objects.iter().position(|o| o.obj_id == obj_id)
+    }
+}
+
+/// DenseFusion's class lists: LineMod's 13 benchmark objects (class = position in
+/// [1, 2, 4, 5, 6, 8, 9, 10, 11, 12, 13, 14, 15]) or YCB-Video's 21 (class = id - 1), with
+/// DenseFusion's symmetric objects.
+pub fn densefusion_objects(dataset: Dataset) -> Vec<CardObject> {
+    let ids: Vec<u32> = match dataset {
+        Dataset::LineMod => LM_BENCHMARK_IDS.to_vec(),
+        Dataset::YcbVideo => (1..=dataset.names().len() as u32).collect(),
+    };
+    ids.into_iter()
+        .enumerate()
+        .map(|(class_index, obj_id)| CardObject {
+            class_index,
+            obj_id,
+            name: dataset.name_of(obj_id).unwrap_or("unknown").to_string(),
+            symmetric: dataset.densefusion_symmetric().contains(&obj_id),
+        })
+        .collect()
+}

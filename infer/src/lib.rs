@@ -17,5 +17,8 @@
 //! (DenseFusion convention).
 
 pub mod error;
+pub mod eval;
+pub mod metrics;
+pub mod overlay;
 
 pub use error::{InferError, Result};

@@ -1,1 +1,4 @@
 //! One module per `pam-infer` subcommand: its clap arguments and its `run`.
+
+pub mod eval;
+pub mod overlay;

@@ -8,6 +8,7 @@
 //! - [`images`]: RGB (PNG/JPEG), 16-bit depth PNG (mm on our side), 0/255 masks.
 //! - [`writer`]: [`SplitWriter`], frame by frame and resumable after a kill.
 //! - [`reader`]: [`BopDataset`], [`BopSplit`], [`BopScene`].
+//! - [`results`]: the results CSV of pose estimates ([`PoseEstimate`]) that bop_toolkit evaluates.
 //!
 //! JSON is written in bop_toolkit's `save_json` layout, one line per image, with floats in
 //! shortest round-trip form, so poses read back bit-exactly. The models folder
@@ -23,6 +24,7 @@ pub mod images;
 mod json;
 pub mod layout;
 pub mod reader;
+pub mod results;
 pub mod writer;
 
 pub use camera::{CameraEntry, DatasetCamera, read_scene_camera, scene_camera_to_json};
@@ -31,4 +33,5 @@ pub use gt::{GtEntry, read_scene_gt, scene_gt_to_json};
 pub use gt_info::{GtInfo, bbox_xywh, read_scene_gt_info, scene_gt_info_to_json, visib_fract};
 pub use images::{DepthMm, RgbFormat};
 pub use reader::{BopDataset, BopScene, BopSplit};
+pub use results::{PoseEstimate, read_results, write_results};
 pub use writer::{FrameAnnotations, FrameImages, SplitWriter, WriterOptions};

@@ -16,13 +16,16 @@
 //! Units: millimetres at the API and in files (BOP convention), metres inside the network
 //! (DenseFusion convention).
 
-pub mod error;
-pub mod pipeline;
-
-pub use error::{InferError, Result};
-pub mod model;
-pub mod weights;
-pub mod poses;
 pub mod backend;
 pub mod bench;
+pub mod error;
+pub mod eval;
+pub mod metrics;
+pub mod model;
+pub mod overlay;
 pub mod params;
+pub mod pipeline;
+pub mod poses;
+pub mod weights;
+
+pub use error::{InferError, Result};

@@ -8,11 +8,24 @@ mod cli;
 
 const EXAMPLES: &str = "\
 Examples:
+  # DenseFusion's released LineMod checkpoints -> a weights folder
+  pam-infer import-densefusion --pose pose_model_9_0.01310.pth \\
+            --refine pose_refine_model_493_0.006761.pth --benchmark lm --out weights/df-lm
+
+  # estimate every annotated object of a BOP split (ground-truth visible masks) -> BOP CSV
+  pam-infer run --weights weights/df-lm --dataset data/lm/test --out out/pam_lm-test.csv
+
   # parameter counts of the base network and of PAM at r = 4 ... 64, beside the paper's Table I
   pam-infer params
 
   # latency per object, estimator + 2 refinement iterations, full-size and CPU-sized networks
-  pam-infer bench --points 500,1000 --crop 120 160 --json";
+  pam-infer bench --points 500,1000 --crop 120 160 --json
+
+  # score a BOP results CSV against LineMod's test split (Table III / IV layouts)
+  pam-infer eval --results out/pam_lm-test.csv --dataset data/lm/test --out eval-lm.md
+
+  # draw the estimates and the ground truth of scene 2 over its RGB images
+  pam-infer overlay --results out/pam_lm-test.csv --dataset data/lm/test --scene 2 --gt --out overlays";
 
 /// Fixed-weight 6D pose estimation with the PAM network (DenseFusion + point-wise attention).
 #[derive(Parser, Debug)]
@@ -24,10 +37,19 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
+    /// Estimate the poses in a BOP split and write a BOP results CSV.
+    Run(cli::run::RunArgs),
+    /// Convert DenseFusion's PyTorch checkpoints into a weights folder.
+    ImportDensefusion(cli::import::ImportArgs),
     /// Parameter counts of the base network and of PAM at r = 4 ... 64, beside the paper.
     Params(cli::params::ParamsArgs),
     /// Latency per object of the estimator + refinement on fixed inputs.
     Bench(cli::bench::BenchArgs),
+    /// Score a BOP results CSV against a BOP split with ground truth: ADD(-S) accuracy
+    /// (LineMod), ADD-S / ADD AUC and ADD-S < 2 cm (YCB-Video), per object, mean and all.
+    Eval(cli::eval::EvalArgs),
+    /// Draw the poses of a BOP results CSV (model points and 3D boxes) over the RGB images.
+    Overlay(cli::overlay::OverlayArgs),
 }
 
 fn main() -> ExitCode {
@@ -40,8 +62,12 @@ fn main() -> ExitCode {
         .init();
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Run(args) => cli::run::run(args),
+        Command::ImportDensefusion(args) => cli::import::run(args),
         Command::Params(args) => cli::params::run(args),
         Command::Bench(args) => cli::bench::run(args),
+        Command::Eval(args) => cli::eval::run(args),
+        Command::Overlay(args) => cli::overlay::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

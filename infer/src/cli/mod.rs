@@ -2,3 +2,7 @@
 
 pub mod bench;
 pub mod params;
+pub mod run;
+pub mod eval;
+pub mod import;
+pub mod overlay;

@@ -26,3 +26,4 @@ pub mod poses;
 pub mod backend;
 pub mod bench;
 pub mod params;
+pub mod segmentation;

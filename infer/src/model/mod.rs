@@ -10,6 +10,7 @@ pub mod posenet;
 pub mod psp;
 pub mod refiner;
 pub mod resnet;
+pub mod segnet;
 pub mod sites;
 
 pub use fusion::FusionConfig;

@@ -1,0 +1,151 @@
+//! The pipeline's segmentation step: a whole RGB frame through [`SegNet`] to a per-pixel class
+//! map, and from that map to the object masks the crop and point sampling start from.
+//!
+//! [`LabelMap`] holds class indices (0 = background, k = the network's class k). Which object
+//! a class index stands for is the caller's business (the model card's class list), so that
+//! this module does not depend on a dataset's object ids.
+//!
+//! Input normalisation, as DenseFusion's vanilla segmentation does it: the design note's §7
+//! does not say, but its `vanilla_segmentation/data_controller.py` applies torchvision's
+//! ImageNet `Normalize(mean, std)` to the **0-255** float values, the same quirk as the pose
+//! network's crop (design §2.5, [`crate::pipeline::normalise`]), so inputs reach about +-1100.
+//! A SegNet trained by that code expects exactly this, so it is reproduced here (and the
+//! training side must feed its images the same way, through [`segnet_input`]).
+
+use burn::prelude::*;
+use image::{GrayImage, RgbImage};
+
+use crate::error::{InferError, Result};
+use crate::model::segnet::{SEGNET_INPUT_MULTIPLE, SegNet};
+use crate::pipeline::normalise::{IMAGENET_MEAN, IMAGENET_STD};
+
+/// Per-pixel class indices of one image, row-major (`labels[v * width + u]` for column `u`,
+/// row `v`): 0 is background, `k` is the network's class `k`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct LabelMap {
+    /// Columns, in pixels.
+    pub width: u32,
+    /// Rows, in pixels.
+    pub height: u32,
+    /// `width * height` class indices.
+    pub labels: Vec<u8>,
+}
+
+impl LabelMap {
+    /// A label map, checking that `labels` holds `width * height` values.
+    pub fn new(width: u32, height: u32, labels: Vec<u8>) -> Result<Self> {
+        let expected = width as usize * height as usize;
+        if labels.len() != expected {
+            return Err(InferError::Invalid(format!(
+                "a {width}x{height} label map needs {expected} labels, got {}",
+                labels.len()
+            )));
+        }
+        Ok(LabelMap {
+            width,
+            height,
+            labels,
+        })
+    }
+
+    /// The class of pixel (column `u`, row `v`). Panics outside the map.
+    pub fn get(&self, u: u32, v: u32) -> u8 {
+        assert!(
+            u < self.width && v < self.height,
+            "pixel ({u}, {v}) is outside the {}x{} label map",
+            self.width,
+            self.height
+        );
+        self.labels[v as usize * self.width as usize + u as usize]
+    }
+
+    /// The mask of one class: 255 where the label is `class`, 0 elsewhere (the white-on-black
+    /// convention of LineMOD's masks).
+    pub fn mask_of(&self, class: u8) -> GrayImage {
+        let raw = self
+            .labels
+            .iter()
+            .map(|&l| if l == class { 255 } else { 0 })
+            .collect();
+        GrayImage::from_raw(self.width, self.height, raw).expect("width * height labels")
+    }
+
+    /// Pixels labelled `class`.
+    pub fn count(&self, class: u8) -> usize {
+        self.labels.iter().filter(|&&l| l == class).count()
+    }
+
+    /// The non-background classes with at least `min_pixels` pixels, in increasing order.
+    /// A small threshold drops the speckles a segmentation net leaves in cluttered frames.
+    pub fn classes_present(&self, min_pixels: usize) -> Vec<u8> {
+        let mut counts = [0usize; 256];
+        for &l in &self.labels {
+            counts[l as usize] += 1;
+        }
+        (1..=u8::MAX)
+            .filter(|&c| counts[c as usize] > 0 && counts[c as usize] >= min_pixels)
+            .collect()
+    }
+}
+
+/// `n` rounded up to a multiple of the SegNet's 32.
+fn padded(n: u32) -> usize {
+    (n as usize).div_ceil(SEGNET_INPUT_MULTIPLE) * SEGNET_INPUT_MULTIPLE
+}
+
+/// The SegNet input for `rgb`: `[1, 3, H', W']` with H', W' the height and width rounded up to
+/// multiples of 32, each 0-255 value `x` of channel `c` becoming `(x - mean[c]) / std[c]` (ImageNet
+/// [`IMAGENET_MEAN`], [`IMAGENET_STD`], applied to 0-255 as DenseFusion does; see the module
+/// doc). The image sits at the top left; the padding on the right and bottom is 0, the
+/// normalised value of the ImageNet mean colour, so it reads as a neutral grey.
+pub fn segnet_input(rgb: &RgbImage, device: &Device) -> Tensor<4> {
+    let (w, h) = rgb.dimensions();
+    let (pw, ph) = (padded(w), padded(h));
+    let plane = pw * ph;
+    let mut data = vec![0.0f32; 3 * plane];
+    for (u, v, px) in rgb.enumerate_pixels() {
+        let at = v as usize * pw + u as usize;
+        for c in 0..3 {
+            // Subtract then divide in f32, as torchvision's `x.sub(mean).div(std)`.
+            data[c * plane + at] = (f32::from(px.0[c]) - IMAGENET_MEAN[c]) / IMAGENET_STD[c];
+        }
+    }
+    Tensor::from_data(TensorData::new(data, [1, 3, ph, pw]), device)
+}
+
+/// Segments a whole frame: the class of highest logit at every pixel.
+///
+/// The image is normalised and padded by [`segnet_input`], the logits are cropped back to the
+/// image, and the map has the image's size. Runs in inference mode whatever `net` and `device`
+/// are: `net.valid()` (BatchNorm on its running statistics) on `device` without autodiff, so
+/// no graph is built. Panics when the net has more than 256 classes (they would not fit `u8`).
+pub fn segment(net: &SegNet, rgb: &RgbImage, device: &Device) -> LabelMap {
+    let classes = net.num_classes();
+    assert!(
+        classes <= 256,
+        "the SegNet has {classes} classes; a label map holds at most 256"
+    );
+    let (w, h) = rgb.dimensions();
+    if w == 0 || h == 0 {
+        return LabelMap {
+            width: w,
+            height: h,
+            labels: Vec::new(),
+        };
+    }
+    let device = device.clone().without_autodiff();
+    let net = net.valid();
+    let logits = net.forward(segnet_input(rgb, &device));
+    let labels = logits
+        .slice(s![.., .., 0..h as usize, 0..w as usize])
+        .argmax(1)
+        .into_data()
+        .iter::<i64>()
+        .map(|k| u8::try_from(k).expect("class index below 256"))
+        .collect();
+    LabelMap {
+        width: w,
+        height: h,
+        labels,
+    }
+}

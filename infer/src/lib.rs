@@ -26,6 +26,7 @@ pub mod overlay;
 pub mod params;
 pub mod pipeline;
 pub mod poses;
+pub mod segmentation;
 pub mod weights;
 
 pub use error::{InferError, Result};

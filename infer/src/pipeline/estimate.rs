@@ -20,9 +20,14 @@ use super::outcome::NotEstimated;
 use super::points::{PointSample, sample_points};
 use crate::error::Result;
 use crate::poses::{MetricPose, best_hypothesis, refine};
+use crate::segmentation::{LabelMap, segment};
 use crate::weights::Weights;
 
 /// One object to estimate in a frame.
+///
+/// Without a hint, the weights' segmentation network finds the object (label = class index
+/// + 1); its mask's tight box is the crop's start, where DenseFusion's LineMod script takes the
+/// bounding rectangle of the largest contour.
 #[derive(Debug, Clone)]
 pub struct ObjectRequest {
     /// BOP object id (must be in the weights' card).
@@ -128,6 +133,7 @@ impl PoseEstimator {
         index: usize,
         instance: usize,
         request: &ObjectRequest,
+        labels: Option<&LabelMap>,
     ) -> std::result::Result<Prepared, NotEstimated> {
         let card = &self.weights.card;
         let class = card.class_of(request.obj_id).ok_or_else(|| {
@@ -137,11 +143,25 @@ impl PoseEstimator {
                 card.objects.iter().map(|o| o.obj_id).collect::<Vec<_>>()
             ))
         })?;
-        let hint = request.hint.as_ref().ok_or_else(|| {
-            NotEstimated::NotDetected(
-                "no mask or box was given and these weights have no segmentation network".into(),
-            )
-        })?;
+        let segmented;
+        let hint = match (&request.hint, labels) {
+            (Some(hint), _) => hint,
+            (None, Some(labels)) => {
+                segmented = ObjectHint::Mask(labels.mask_of(class as u8 + 1));
+                if segmented.tight_box().is_none() {
+                    return Err(NotEstimated::NotDetected(
+                        "the segmentation network found no pixel of this object".into(),
+                    ));
+                }
+                &segmented
+            }
+            (None, None) => {
+                return Err(NotEstimated::NotDetected(
+                    "no mask or box was given and these weights have no segmentation network"
+                        .into(),
+                ));
+            }
+        };
         hint.check_size(frame.width(), frame.height())
             .map_err(NotEstimated::InvalidInput)?;
         let tight = hint.tight_box().ok_or(NotEstimated::EmptyMask)?;
@@ -166,10 +186,17 @@ impl PoseEstimator {
         let start = Instant::now();
         let mut results: Vec<std::result::Result<Estimated, NotEstimated>> =
             vec![Err(NotEstimated::EmptyMask); objects.len()];
+        // The segmentation runs once per frame, and only when an object has no hint.
+        let labels = match &self.weights.segmentation {
+            Some(net) if objects.iter().any(|o| o.hint.is_none()) => {
+                Some(segment(net, frame.rgb(), &self.device))
+            }
+            _ => None,
+        };
         let mut ready = Vec::new();
         for (i, request) in objects.iter().enumerate() {
             let instance = objects[..i].iter().filter(|o| o.obj_id == request.obj_id).count();
-            match self.prepare(frame, i, instance, request) {
+            match self.prepare(frame, i, instance, request, labels.as_ref()) {
                 Ok(p) => ready.push(p),
                 Err(reason) => results[i] = Err(reason),
             }

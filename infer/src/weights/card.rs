@@ -11,6 +11,7 @@ use scenes::catalogue::{Dataset, LM_BENCHMARK_IDS};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{InferError, Result};
+use crate::model::segnet::SegNetConfig;
 use crate::model::{PoseNetConfig, PoseRefineNetConfig};
 
 /// The card format this build writes and reads.
@@ -49,6 +50,9 @@ pub struct ModelCard {
     pub format: String,
     pub estimator: PoseNetConfig,
     pub refiner: Option<PoseRefineNetConfig>,
+    /// The segmentation decoder; label `k + 1` is class index `k`, label 0 the background.
+    #[serde(default)]
+    pub segmentation: Option<SegNetConfig>,
     /// Class index -> object.
     pub objects: Vec<CardObject>,
     /// The camera of the training data (inputs from other cameras work through their own
@@ -71,6 +75,7 @@ impl ModelCard {
             format: CARD_FORMAT.to_string(),
             estimator,
             refiner,
+            segmentation: None,
             objects,
             camera: None,
             refine_iterations: 2,
@@ -124,6 +129,14 @@ impl ModelCard {
             if let Err(message) = refiner.validate() {
                 return fail("field \"refiner\".sites", message);
             }
+        }
+        if let Some(seg) = &self.segmentation
+            && seg.num_classes != k + 1
+        {
+            return fail(
+                "field \"segmentation\".num_classes",
+                format!("{}: expected K + 1 = {} (the objects and the background)", seg.num_classes, k + 1),
+            );
         }
         Ok(())
     }

@@ -259,5 +259,6 @@ pub fn import(
         card,
         estimator: est,
         refiner: refiner_net,
+        segmentation: None,
     })
 }

@@ -7,7 +7,7 @@
 //! so a folder with a card is complete.
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use burn::prelude::*;
 use safetensors::tensor::{Dtype, TensorView};
@@ -16,11 +16,13 @@ use safetensors::SafeTensors;
 use super::card::ModelCard;
 use super::named::{self, HostTensor};
 use crate::error::{InferError, Result};
+use crate::model::segnet::SegNet;
 use crate::model::{PoseNet, PoseRefineNet};
 
 pub const CARD_FILE: &str = "card.json";
 pub const ESTIMATOR_FILE: &str = "estimator.safetensors";
 pub const REFINER_FILE: &str = "refiner.safetensors";
+pub const SEGMENTATION_FILE: &str = "segmentation.safetensors";
 
 /// Writes every float tensor of `module` to a safetensors file.
 pub fn save_module<M: Module>(module: &M, path: &Path) -> Result<()> {
@@ -85,6 +87,7 @@ pub struct Weights {
     pub card: ModelCard,
     pub estimator: PoseNet,
     pub refiner: Option<PoseRefineNet>,
+    pub segmentation: Option<SegNet>,
 }
 
 impl Weights {
@@ -96,10 +99,15 @@ impl Weights {
             Some(config) => Some(load_module(config.init(device), &dir.join(REFINER_FILE))?),
             None => None,
         };
+        let segmentation = match &card.segmentation {
+            Some(config) => Some(load_module(config.init(device), &dir.join(SEGMENTATION_FILE))?),
+            None => None,
+        };
         Ok(Weights {
             card,
             estimator,
             refiner,
+            segmentation,
         })
     }
 
@@ -110,13 +118,12 @@ impl Weights {
         if let Some(refiner) = &self.refiner {
             save_module(refiner, &dir.join(REFINER_FILE))?;
         }
+        if let Some(segmentation) = &self.segmentation {
+            save_module(segmentation, &dir.join(SEGMENTATION_FILE))?;
+        }
         let json = serde_json::to_vec_pretty(&self.card).expect("the card serialises");
         scenes::io::write_atomic(&dir.join(CARD_FILE), &json)?;
         Ok(())
     }
 
-    /// The paths of a folder's files, for messages.
-    pub fn files(dir: &Path) -> [PathBuf; 3] {
-        [dir.join(CARD_FILE), dir.join(ESTIMATOR_FILE), dir.join(REFINER_FILE)]
-    }
 }

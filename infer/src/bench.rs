@@ -110,13 +110,18 @@ fn inputs(config: &PoseNetConfig, crop_hw: [usize; 2], seed: u64, device: &Devic
             ]
         })
         .collect();
-    let mut choose: Vec<i32> = (0..n).map(|_| rng.random_range(0..(h * w) as i32)).collect();
+    let mut choose: Vec<i32> = (0..n)
+        .map(|_| rng.random_range(0..(h * w) as i32))
+        .collect();
     choose.sort_unstable();
     device.seed(seed);
     Inputs {
         image: Tensor::random([1, 3, h, w], Distribution::Normal(0.0, 500.0), device),
         points: Tensor::from_data(
-            TensorData::new(cloud.iter().flatten().copied().collect::<Vec<f32>>(), [1, n, 3]),
+            TensorData::new(
+                cloud.iter().flatten().copied().collect::<Vec<f32>>(),
+                [1, n, 3],
+            ),
             device,
         ),
         cloud,
@@ -126,7 +131,12 @@ fn inputs(config: &PoseNetConfig, crop_hw: [usize; 2], seed: u64, device: &Devic
 }
 
 fn one_object(est: &PoseNet, refiner: &PoseRefineNet, x: &Inputs, iterations: usize) -> f64 {
-    let out = est.forward(x.image.clone(), x.points.clone(), x.choose.clone(), x.obj.clone());
+    let out = est.forward(
+        x.image.clone(),
+        x.points.clone(),
+        x.choose.clone(),
+        x.obj.clone(),
+    );
     let (pose, _) = best_hypothesis(&out, &x.cloud, 0);
     let history = refine(
         refiner,

@@ -11,9 +11,9 @@
 //!
 //! Coordinates follow the OpenCV convention of [`Intrinsics`]: pixel centres are integers.
 
-use glam::{DVec2, DVec3};
 use image::{Rgb, RgbImage};
 use imageproc::drawing::{draw_filled_circle_mut, draw_line_segment_mut};
+use scenes::glam::{DVec2, DVec3};
 use scenes::{Intrinsics, ModelInfo, ObjectModel, Pose};
 
 /// Points closer to the camera plane than this (mm) are not projected.

@@ -3,8 +3,8 @@
 //! the cloud into the current estimate's frame and compose the refiner's correction.
 
 use burn::prelude::*;
-use scenes::glam::{DMat3, DMat4, DVec3};
 use scenes::Quaternion;
+use scenes::glam::{DMat3, DMat4, DVec3};
 
 use crate::model::{PoseOutput, PoseRefineNet};
 
@@ -129,8 +129,16 @@ pub fn refine(
             .collect();
         let points = Tensor::<3>::from_data(TensorData::new(moved, [b, n, 3]), &device);
         let (q, t) = refiner.forward(points, emb.clone(), obj.clone());
-        let q = q.into_data().convert::<f32>().try_into_vec::<f32>().expect("f32 quaternions");
-        let t = t.into_data().convert::<f32>().try_into_vec::<f32>().expect("f32 translations");
+        let q = q
+            .into_data()
+            .convert::<f32>()
+            .try_into_vec::<f32>()
+            .expect("f32 quaternions");
+        let t = t
+            .into_data()
+            .convert::<f32>()
+            .try_into_vec::<f32>()
+            .expect("f32 translations");
         current = current
             .iter()
             .enumerate()

@@ -17,9 +17,9 @@ fn fixture_dir() -> Option<PathBuf> {
     let dir = match std::env::var_os("PAM_DENSEFUSION_FIXTURE") {
         Some(d) => PathBuf::from(d),
         None => {
-            let shared = std::env::var_os("PAM_SHARED").map(PathBuf::from).unwrap_or_else(|| {
-                PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared")
-            });
+            let shared = std::env::var_os("PAM_SHARED")
+                .map(PathBuf::from)
+                .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared"));
             shared.join("fixtures/densefusion-linemod")
         }
     };
@@ -49,29 +49,46 @@ struct Expected {
 impl Expected {
     fn f32(&self, name: &str) -> (Vec<usize>, Vec<f32>) {
         let st = SafeTensors::deserialize(&self.bytes).unwrap();
-        let t = st.tensor(name).unwrap_or_else(|_| panic!("{name} in expected.safetensors"));
-        let data = t.data().chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().unwrap()));
+        let t = st
+            .tensor(name)
+            .unwrap_or_else(|_| panic!("{name} in expected.safetensors"));
+        let data = t
+            .data()
+            .chunks_exact(4)
+            .map(|c| f32::from_le_bytes(c.try_into().unwrap()));
         (t.shape().to_vec(), data.collect())
     }
     fn f64(&self, name: &str) -> Vec<f64> {
         let st = SafeTensors::deserialize(&self.bytes).unwrap();
         let t = st.tensor(name).unwrap();
-        t.data().chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap())).collect()
+        t.data()
+            .chunks_exact(8)
+            .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
+            .collect()
     }
     fn i64(&self, name: &str) -> Vec<i64> {
         let st = SafeTensors::deserialize(&self.bytes).unwrap();
         let t = st.tensor(name).unwrap();
-        t.data().chunks_exact(8).map(|c| i64::from_le_bytes(c.try_into().unwrap())).collect()
+        t.data()
+            .chunks_exact(8)
+            .map(|c| i64::from_le_bytes(c.try_into().unwrap()))
+            .collect()
     }
 }
 
 fn to_vec(t: Tensor<3>) -> Vec<f32> {
-    t.into_data().convert::<f32>().try_into_vec::<f32>().unwrap()
+    t.into_data()
+        .convert::<f32>()
+        .try_into_vec::<f32>()
+        .unwrap()
 }
 
 fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
     assert_eq!(a.len(), b.len());
-    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f32::max)
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f32::max)
 }
 
 /// Quaternions q and -q are one rotation.
@@ -97,20 +114,26 @@ fn densefusion_checkpoints_reproduce_the_reference_outputs_and_poses() {
     let config = PoseNetConfig::densefusion(case.num_points, case.num_obj);
     let estimator = load_estimator(&config, &dir.join("pose_model.pth"), &device).unwrap();
     let refiner_config = PoseRefineNetConfig::new(case.num_points, case.num_obj);
-    let refiner = load_refiner(&refiner_config, &dir.join("pose_refine_model.pth"), &device).unwrap();
+    let refiner =
+        load_refiner(&refiner_config, &dir.join("pose_refine_model.pth"), &device).unwrap();
 
     let [h, w] = case.crop_hw;
     let n = case.num_points;
     let (img_shape, img) = expected.f32("img");
     assert_eq!(img_shape, vec![1, 3, h, w]);
     let (_, points) = expected.f32("points");
-    let choose: Vec<i32> = expected.i64("choose").into_iter().map(|c| c as i32).collect();
+    let choose: Vec<i32> = expected
+        .i64("choose")
+        .into_iter()
+        .map(|c| c as i32)
+        .collect();
     assert_eq!(expected.i64("obj"), vec![case.obj_index]);
 
     let image = Tensor::<4>::from_data(TensorData::new(img, [1, 3, h, w]), &device);
     let points_t = Tensor::<3>::from_data(TensorData::new(points.clone(), [1, n, 3]), &device);
     let choose_t = Tensor::<2, Int>::from_data(TensorData::new(choose, [1, n]), &device);
-    let obj = Tensor::<1, Int>::from_data(TensorData::new(vec![case.obj_index as i32], [1]), &device);
+    let obj =
+        Tensor::<1, Int>::from_data(TensorData::new(vec![case.obj_index as i32], [1]), &device);
     let out = estimator.forward(image, points_t, choose_t, obj.clone());
 
     let checks = [
@@ -133,11 +156,22 @@ fn densefusion_checkpoints_reproduce_the_reference_outputs_and_poses() {
     let d0 = pose_row_diff(pose0.to_row(), &poses[..7]);
     eprintln!("pose 0: max |diff| {d0:e}");
     assert!(d0 <= 1e-4, "estimator pose differs by {d0:e}");
-    let history = refine(&refiner, &[cloud], out.embedding, obj, &[pose0], case.refine_iterations);
+    let history = refine(
+        &refiner,
+        &[cloud],
+        out.embedding,
+        obj,
+        &[pose0],
+        case.refine_iterations,
+    );
     for (k, step) in history.iter().enumerate() {
         let d = pose_row_diff(step[0].to_row(), &poses[7 * (k + 1)..7 * (k + 2)]);
         eprintln!("pose {}: max |diff| {d:e}", k + 1);
-        assert!(d <= 1e-4, "pose after refinement {} differs by {d:e}", k + 1);
+        assert!(
+            d <= 1e-4,
+            "pose after refinement {} differs by {d:e}",
+            k + 1
+        );
     }
 }
 
@@ -171,7 +205,10 @@ fn a_checkpoint_for_another_configuration_names_the_tensor_and_both_shapes() {
     let msg = err.to_string();
     assert!(msg.contains("head_r.fc3"), "{msg}");
     assert!(msg.contains(&format!("{}", 4 * case.num_obj)), "{msg}");
-    assert!(msg.contains(&format!("{}", 4 * (case.num_obj + 8))), "{msg}");
+    assert!(
+        msg.contains(&format!("{}", 4 * (case.num_obj + 8))),
+        "{msg}"
+    );
     // A refiner checkpoint is not an estimator.
     let est = PoseNetConfig::densefusion(case.num_points, case.num_obj);
     let err = load_estimator(&est, &dir.join("pose_refine_model.pth"), &device).unwrap_err();

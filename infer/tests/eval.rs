@@ -5,13 +5,13 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use glam::{DMat3, DVec3, Vec3};
 use pam_infer::eval::{EvalOptions, EvalReport, SymmetrySource, evaluate};
 use scenes::bop::{
     BopSplit, CameraEntry, GtEntry, PoseEstimate, scene_camera_to_json, scene_gt_to_json,
     write_results,
 };
 use scenes::catalogue::Dataset;
+use scenes::glam::{DMat3, DVec3, Vec3};
 use scenes::model::ContinuousSymmetry;
 use scenes::{Catalogue, Intrinsics, Mesh, ObjectModel, Pose, Quaternion};
 

@@ -5,7 +5,6 @@
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-use glam::{DMat3, DVec3};
 use pam_infer::metrics::{
     ModelPoints, ProtocolScores, add, adi, linemod_accuracy_pct, share_below_pct, vocap_auc_pct,
 };
@@ -13,6 +12,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use scenes::catalogue::Dataset;
+use scenes::glam::{DMat3, DVec3};
 use scenes::mesh::{LoadOptions, Mesh};
 use scenes::models_info::read_models_info;
 use scenes::{Pose, Quaternion};

@@ -1,12 +1,12 @@
 //! Pose overlays: a box model with a known pose colours its projected corners and leaves the
 //! pixels away from it untouched; clipping at the near plane and the image border.
 
-use glam::{DMat3, DVec2, DVec3, Vec3};
 use image::{Rgb, RgbImage};
 use pam_infer::overlay::{
     OverlayItem, OverlayOptions, PoseStyle, clip_to_near_plane, clip_to_rect, draw_overlay,
     object_colour,
 };
+use scenes::glam::{DMat3, DVec2, DVec3, Vec3};
 use scenes::{Intrinsics, Mesh, ObjectModel, Pose};
 
 const K: Intrinsics = Intrinsics {

@@ -22,9 +22,18 @@ fn densefusion_linemod_posenet_has_21_440_800_parameters() {
 #[test]
 fn densefusion_ycb_and_refiner_counts() {
     let dev = device();
-    assert_eq!(trainable_params(&PoseNetConfig::densefusion(1000, 21).init(&dev)), 21_449_056);
-    assert_eq!(trainable_params(&PoseRefineNetConfig::new(500, 13).init(&dev)), 1_934_107);
-    assert_eq!(trainable_params(&PoseRefineNetConfig::new(1000, 21).init(&dev)), 1_941_331);
+    assert_eq!(
+        trainable_params(&PoseNetConfig::densefusion(1000, 21).init(&dev)),
+        21_449_056
+    );
+    assert_eq!(
+        trainable_params(&PoseRefineNetConfig::new(500, 13).init(&dev)),
+        1_934_107
+    );
+    assert_eq!(
+        trainable_params(&PoseRefineNetConfig::new(1000, 21).init(&dev)),
+        1_941_331
+    );
 }
 
 #[test]
@@ -50,7 +59,9 @@ fn one_pam_at_640_channels_matches_the_hand_count() {
     // CAP 51,880 (51,960 with BAM's BatchNorm) + GAP 30,921 for C = 640, r = 16 (design note 8.4).
     let pam = PamConfig::new().init(640, &device());
     assert_eq!(trainable_params(&pam.channel.unwrap()), 51_880);
-    let bam = PamConfig::new().with_channel_batch_norm(true).init(640, &device());
+    let bam = PamConfig::new()
+        .with_channel_batch_norm(true)
+        .init(640, &device());
     assert_eq!(trainable_params(&bam.channel.unwrap()), 51_960);
     assert_eq!(trainable_params(&pam.geometric.unwrap()), 30_921);
 }
@@ -67,6 +78,9 @@ fn parameter_paths_mirror_densefusion_names() {
         "feat.conv6.bias",
         "head_r.conv4.weight",
     ] {
-        assert!(names.iter().any(|n| n == expected), "{expected} not in {names:?}");
+        assert!(
+            names.iter().any(|n| n == expected),
+            "{expected} not in {names:?}"
+        );
     }
 }

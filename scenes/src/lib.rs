@@ -31,10 +31,10 @@ pub mod sampling;
 pub mod symmetry;
 
 pub use catalogue::Catalogue;
+pub use error::{Error, Result};
+pub use geometry::{Intrinsics, Pose, Quaternion};
 /// The vector maths crate of the public API (poses, intrinsics), re-exported so dependants use
 /// the same version.
 pub use glam;
-pub use error::{Error, Result};
-pub use geometry::{Intrinsics, Pose, Quaternion};
 pub use mesh::{LoadOptions, Mesh};
 pub use model::{ModelInfo, ObjectModel};

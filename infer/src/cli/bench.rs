@@ -30,7 +30,10 @@ pub struct BenchArgs {
 
 pub fn run(args: BenchArgs) -> pam_infer::Result<()> {
     let device = pam_infer::backend::device(args.backend.as_deref())?;
-    let backend = args.backend.clone().unwrap_or_else(|| format!("{device:?}"));
+    let backend = args
+        .backend
+        .clone()
+        .unwrap_or_else(|| format!("{device:?}"));
     let config = BenchConfig {
         points: args.points,
         crop_hw: [args.crop[0], args.crop[1]],
@@ -41,7 +44,10 @@ pub fn run(args: BenchArgs) -> pam_infer::Result<()> {
     };
     let report = run_bench(&config, &device, &backend);
     if args.json {
-        println!("{}", serde_json::to_string(&report).expect("report serialises"));
+        println!(
+            "{}",
+            serde_json::to_string(&report).expect("report serialises")
+        );
     } else {
         print!("{}", report.to_table());
     }

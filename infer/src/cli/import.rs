@@ -30,7 +30,11 @@ pub fn run(args: ImportArgs) -> Result<()> {
         args.out.display(),
         weights.card.objects.len(),
         weights.card.estimator.num_points,
-        if weights.refiner.is_some() { "yes" } else { "no" }
+        if weights.refiner.is_some() {
+            "yes"
+        } else {
+            "no"
+        }
     );
     Ok(())
 }

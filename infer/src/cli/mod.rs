@@ -1,8 +1,8 @@
 //! One module per `pam-infer` subcommand: its clap arguments and its `run`.
 
 pub mod bench;
-pub mod params;
-pub mod run;
 pub mod eval;
 pub mod import;
 pub mod overlay;
+pub mod params;
+pub mod run;

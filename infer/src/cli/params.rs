@@ -27,7 +27,10 @@ pub fn run(args: ParamsArgs) -> pam_infer::Result<()> {
     let device = pam_infer::backend::device(None)?;
     let rows = pam_infer::params::table(&sites, &device);
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&rows).expect("rows serialise"));
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&rows).expect("rows serialise")
+        );
     } else {
         print!("{}", pam_infer::params::to_markdown(&rows, &sites));
     }

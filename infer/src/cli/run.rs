@@ -8,7 +8,9 @@ use std::collections::BTreeSet;
 use std::path::PathBuf;
 
 use indicatif::{ProgressBar, ProgressStyle};
-use pam_infer::pipeline::{EstimatorOptions, ObjectHint, ObjectRequest, PixelBox, PoseEstimator, RgbdFrame};
+use pam_infer::pipeline::{
+    EstimatorOptions, ObjectHint, ObjectRequest, PixelBox, PoseEstimator, RgbdFrame,
+};
 use pam_infer::{InferError, Result};
 use scenes::bop::{BopSplit, PoseEstimate, read_results, write_results};
 
@@ -86,7 +88,13 @@ pub fn run(args: RunArgs) -> Result<()> {
     if let Some(max) = args.max_images {
         images.truncate(max);
     }
-    let known: BTreeSet<u32> = estimator.weights.card.objects.iter().map(|o| o.obj_id).collect();
+    let known: BTreeSet<u32> = estimator
+        .weights
+        .card
+        .objects
+        .iter()
+        .map(|o| o.obj_id)
+        .collect();
     let bar = ProgressBar::new(images.len() as u64).with_style(
         ProgressStyle::with_template("{bar:40} {pos}/{len} images, {per_sec}, eta {eta} {msg}")
             .expect("valid template"),
@@ -94,7 +102,10 @@ pub fn run(args: RunArgs) -> Result<()> {
     let (mut estimated, mut failed, mut skipped) = (0usize, 0usize, 0usize);
     let mut current_scene = None;
     for (count, &(scene_id, im_id)) in images.iter().enumerate() {
-        if current_scene.as_ref().is_none_or(|s: &scenes::bop::BopScene| s.scene_id() != scene_id) {
+        if current_scene
+            .as_ref()
+            .is_none_or(|s: &scenes::bop::BopScene| s.scene_id() != scene_id)
+        {
             current_scene = Some(split.scene(scene_id)?);
         }
         let scene = current_scene.as_ref().expect("scene opened above");
@@ -115,11 +126,16 @@ pub fn run(args: RunArgs) -> Result<()> {
                     })?;
                     match PixelBox::from_bop_bbox(info.bbox_visib, frame.width(), frame.height()) {
                         Some(b) => ObjectHint::Box(b),
-                        None => ObjectHint::Mask(image::GrayImage::new(frame.width(), frame.height())),
+                        None => {
+                            ObjectHint::Mask(image::GrayImage::new(frame.width(), frame.height()))
+                        }
                     }
                 }
             };
-            requests.push(ObjectRequest { obj_id: gt.obj_id, hint: Some(hint) });
+            requests.push(ObjectRequest {
+                obj_id: gt.obj_id,
+                hint: Some(hint),
+            });
         }
         for outcome in estimator.estimate(&frame, &requests) {
             match outcome.result {

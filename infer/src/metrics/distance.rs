@@ -14,9 +14,9 @@
 //!
 //! Everything is f64 and millimetres.
 
-use glam::DVec3;
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use rayon::prelude::*;
+use scenes::glam::DVec3;
 use scenes::{Mesh, Pose};
 
 /// Below this many points a parallel split costs more than it saves.

@@ -45,7 +45,11 @@ impl Pointwise {
     pub fn forward(&self, x: Tensor<3>) -> Tensor<3> {
         let [b, _, _] = x.dims();
         let [c_out, c_in] = self.weight.dims();
-        let w = self.weight.val().reshape([1, c_out, c_in]).expand([b, c_out, c_in]);
+        let w = self
+            .weight
+            .val()
+            .reshape([1, c_out, c_in])
+            .expand([b, c_out, c_in]);
         w.matmul(x) + self.bias.val().reshape([1, c_out, 1])
     }
 

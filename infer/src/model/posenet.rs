@@ -57,7 +57,13 @@ impl PoseNetConfig {
                     .with_up([64, 32, 32])
                     .with_unused_classifier(false),
             )
-            .with_fusion(FusionConfig::new().with_c1(32).with_c2(64).with_c5(256).with_c6(512))
+            .with_fusion(
+                FusionConfig::new()
+                    .with_c1(32)
+                    .with_c2(64)
+                    .with_c5(256)
+                    .with_c6(512),
+            )
             .with_head([160, 64, 32])
             .with_crop_scale(0.4)
     }
@@ -65,7 +71,10 @@ impl PoseNetConfig {
     /// Checks what the types cannot: the crop scale and the PAM reduction.
     pub fn validate(&self) -> Result<(), String> {
         let steps = self.crop_scale / 0.2;
-        if !(self.crop_scale > 0.0 && self.crop_scale <= 1.0 && (steps - steps.round()).abs() < 1e-9) {
+        if !(self.crop_scale > 0.0
+            && self.crop_scale <= 1.0
+            && (steps - steps.round()).abs() < 1e-9)
+        {
             return Err(format!(
                 "crop_scale {}: expected one of 0.2, 0.4, 0.6, 0.8, 1.0 (crops are multiples of 40 \
                  pixels, the encoder needs multiples of 8)",
@@ -86,7 +95,11 @@ impl PoseNetConfig {
         super::refiner::PoseRefineNetConfig::new(self.num_points, self.num_objects)
             .with_embedding(self.encoder.embedding)
             .with_fusion(self.fusion.clone())
-            .with_head(if self.fusion == FusionConfig::new() { [512, 128] } else { [self.fusion.c6 / 2, 64] })
+            .with_head(if self.fusion == FusionConfig::new() {
+                [512, 128]
+            } else {
+                [self.fusion.c6 / 2, 64]
+            })
             .with_pam(self.pam.clone())
     }
 
@@ -112,7 +125,14 @@ impl PoseNetConfig {
         let c_in = self.fusion.out_channels();
         let pams = PamSite::head(&sites);
         let head = |per_object: usize| {
-            Head::new(c_in, self.head, per_object * self.num_objects, pams, &self.pam, device)
+            Head::new(
+                c_in,
+                self.head,
+                per_object * self.num_objects,
+                pams,
+                &self.pam,
+                device,
+            )
         };
         PoseNet {
             cnn: self.encoder.init(device),

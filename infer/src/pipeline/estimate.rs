@@ -169,8 +169,9 @@ impl PoseEstimator {
         let n = card.estimator.num_points;
         let seed = seed_for(self.options.seed, request.obj_id, instance);
         let sample = sample_points(frame, hint, crop, n, seed)?;
-        let (image, image_hw, choose) = network_crop(frame.rgb(), crop, &sample, card.estimator.crop_scale)
-            .map_err(|e| NotEstimated::InvalidInput(e.to_string()))?;
+        let (image, image_hw, choose) =
+            network_crop(frame.rgb(), crop, &sample, card.estimator.crop_scale)
+                .map_err(|e| NotEstimated::InvalidInput(e.to_string()))?;
         Ok(Prepared {
             index,
             class,
@@ -195,7 +196,10 @@ impl PoseEstimator {
         };
         let mut ready = Vec::new();
         for (i, request) in objects.iter().enumerate() {
-            let instance = objects[..i].iter().filter(|o| o.obj_id == request.obj_id).count();
+            let instance = objects[..i]
+                .iter()
+                .filter(|o| o.obj_id == request.obj_id)
+                .count();
             match self.prepare(frame, i, instance, request, labels.as_ref()) {
                 Ok(p) => ready.push(p),
                 Err(reason) => results[i] = Err(reason),
@@ -232,11 +236,20 @@ impl PoseEstimator {
         sizes.sort_unstable();
         sizes.dedup();
         for hw in sizes {
-            let group: Vec<usize> = (0..ready.len()).filter(|&i| ready[i].image_hw == hw).collect();
+            let group: Vec<usize> = (0..ready.len())
+                .filter(|&i| ready[i].image_hw == hw)
+                .collect();
             let b = group.len();
-            let image: Vec<f32> = group.iter().flat_map(|&i| ready[i].image.iter().copied()).collect();
-            let choose: Vec<i32> = group.iter().flat_map(|&i| ready[i].choose.iter().copied()).collect();
-            let image = Tensor::<4>::from_data(TensorData::new(image, [b, 3, hw[0], hw[1]]), device);
+            let image: Vec<f32> = group
+                .iter()
+                .flat_map(|&i| ready[i].image.iter().copied())
+                .collect();
+            let choose: Vec<i32> = group
+                .iter()
+                .flat_map(|&i| ready[i].choose.iter().copied())
+                .collect();
+            let image =
+                Tensor::<4>::from_data(TensorData::new(image, [b, 3, hw[0], hw[1]]), device);
             let choose = Tensor::<2, Int>::from_data(TensorData::new(choose, [b, n]), device);
             let emb = est.embed(image, choose);
             for (j, &i) in group.iter().enumerate() {
@@ -244,7 +257,13 @@ impl PoseEstimator {
             }
         }
         let b = ready.len();
-        let emb = Tensor::cat(embeddings.into_iter().map(|e| e.expect("every object embedded")).collect(), 0);
+        let emb = Tensor::cat(
+            embeddings
+                .into_iter()
+                .map(|e| e.expect("every object embedded"))
+                .collect(),
+            0,
+        );
         let points: Vec<f32> = ready
             .iter()
             .flat_map(|p| p.sample.points_m.iter().flatten().copied())
@@ -259,7 +278,8 @@ impl PoseEstimator {
         let iterations = self.iterations();
         let mut current: Vec<MetricPose> = initial.iter().map(|(p, _)| *p).collect();
         if let (Some(refiner), true) = (&self.weights.refiner, iterations > 0) {
-            let clouds: Vec<Vec<[f32; 3]>> = ready.iter().map(|p| p.sample.points_m.clone()).collect();
+            let clouds: Vec<Vec<[f32; 3]>> =
+                ready.iter().map(|p| p.sample.points_m.clone()).collect();
             let history = refine(refiner, &clouds, out.embedding, obj, &current, iterations);
             if let Some(last) = history.last() {
                 current = last.clone();

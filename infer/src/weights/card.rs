@@ -93,7 +93,9 @@ impl ModelCard {
     /// Consistency of the card with itself; errors name the field.
     pub fn validate(&self, path: &Path) -> Result<()> {
         let fail = |place: &str, message: String| -> Result<()> {
-            Err(InferError::Scenes(scenes::Error::format(path, place, message)))
+            Err(InferError::Scenes(scenes::Error::format(
+                path, place, message,
+            )))
         };
         if self.format != CARD_FORMAT {
             return fail(
@@ -108,14 +110,20 @@ impl ModelCard {
         if self.objects.len() != k {
             return fail(
                 "field \"objects\"",
-                format!("{} objects, but the estimator has K = {k} classes", self.objects.len()),
+                format!(
+                    "{} objects, but the estimator has K = {k} classes",
+                    self.objects.len()
+                ),
             );
         }
         for (i, o) in self.objects.iter().enumerate() {
             if o.class_index != i {
                 return fail(
                     &format!("field \"objects\"[{i}].class_index"),
-                    format!("{}: expected {i} (objects are listed in class order)", o.class_index),
+                    format!(
+                        "{}: expected {i} (objects are listed in class order)",
+                        o.class_index
+                    ),
                 );
             }
         }
@@ -135,7 +143,11 @@ impl ModelCard {
         {
             return fail(
                 "field \"segmentation\".num_classes",
-                format!("{}: expected K + 1 = {} (the objects and the background)", seg.num_classes, k + 1),
+                format!(
+                    "{}: expected K + 1 = {} (the objects and the background)",
+                    seg.num_classes,
+                    k + 1
+                ),
             );
         }
         Ok(())

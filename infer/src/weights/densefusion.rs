@@ -73,11 +73,14 @@ impl DenseFusionCheckpoint {
             if name.ends_with("num_batches_tracked") {
                 continue;
             }
-            let bytes = tensor.read().map_err(|err| weights_error(path, err.to_string()))?;
+            let bytes = tensor
+                .read()
+                .map_err(|err| weights_error(path, err.to_string()))?;
             let data = to_f32(path, &name, tensor.dtype(), &bytes)?;
             let shape = tensor.shape().to_vec();
-            let host = HostTensor::new(shape, data)
-                .ok_or_else(|| weights_error(path, format!("tensor `{name}`: data and shape disagree")))?;
+            let host = HostTensor::new(shape, data).ok_or_else(|| {
+                weights_error(path, format!("tensor `{name}`: data and shape disagree"))
+            })?;
             // A model saved while wrapped in DataParallel has every key under `module.`.
             let name = name.strip_prefix("module.").unwrap_or(&name).to_string();
             tensors.insert(name, host);
@@ -89,7 +92,9 @@ impl DenseFusionCheckpoint {
     pub fn kind(&self, path: &Path) -> Result<CheckpointKind> {
         if self.tensors.keys().any(|k| k.starts_with("cnn.")) {
             Ok(CheckpointKind::Estimator)
-        } else if self.tensors.contains_key("conv1_r.weight") && self.tensors.contains_key("feat.conv1.weight") {
+        } else if self.tensors.contains_key("conv1_r.weight")
+            && self.tensors.contains_key("feat.conv1.weight")
+        {
             Ok(CheckpointKind::Refiner)
         } else {
             Err(weights_error(
@@ -134,7 +139,13 @@ fn translate(name: &str, tensor: HostTensor, kind: CheckpointKind) -> (String, H
         }
         _ => t,
     };
-    let linear = |t: HostTensor| if t.shape.len() == 2 { t.transposed() } else { t };
+    let linear = |t: HostTensor| {
+        if t.shape.len() == 2 {
+            t.transposed()
+        } else {
+            t
+        }
+    };
     if let Some(rest) = name.strip_prefix("cnn.model.module.") {
         let rest = rest.replace(".downsample.0.", ".downsample.");
         let mapped = if let Some(stage) = rest.strip_prefix("psp.stages.") {
@@ -183,7 +194,11 @@ fn expect_kind(ckpt: &DenseFusionCheckpoint, path: &Path, want: CheckpointKind) 
 
 /// Loads a DenseFusion `pose_model*.pth` into an estimator built from `config` (which must be
 /// the base DenseFusion configuration with the checkpoint's K).
-pub fn load_estimator(config: &PoseNetConfig, path: &Path, device: &burn::prelude::Device) -> Result<PoseNet> {
+pub fn load_estimator(
+    config: &PoseNetConfig,
+    path: &Path,
+    device: &burn::prelude::Device,
+) -> Result<PoseNet> {
     let ckpt = DenseFusionCheckpoint::read(path)?;
     expect_kind(&ckpt, path, CheckpointKind::Estimator)?;
     let mut tensors = ckpt.translated(CheckpointKind::Estimator);
@@ -239,7 +254,10 @@ pub fn import(
         None => (None, None),
     };
     // File names only: the card travels with the weights, the user's folders do not.
-    let name = |p: &Path| p.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+    let name = |p: &Path| {
+        p.file_name()
+            .map_or_else(String::new, |n| n.to_string_lossy().into_owned())
+    };
     let mut inputs = vec![name(estimator)];
     inputs.extend(refiner.map(name));
     let mut card = super::ModelCard::new(

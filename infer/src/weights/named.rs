@@ -171,11 +171,7 @@ pub fn load<M: Module>(
     file: &Path,
     ignore: impl Fn(&str) -> bool,
 ) -> Result<M> {
-    let device = module
-        .devices()
-        .into_iter()
-        .next()
-        .unwrap_or_default();
+    let device = module.devices().into_iter().next().unwrap_or_default();
     let mut loader = Loader {
         path: PathStack::default(),
         file,
@@ -195,7 +191,13 @@ pub fn load<M: Module>(
             message: format!(
                 "{} tensor(s) the configured network needs are not in the file, e.g. {}",
                 loader.missing.len(),
-                loader.missing.iter().take(5).cloned().collect::<Vec<_>>().join(", ")
+                loader
+                    .missing
+                    .iter()
+                    .take(5)
+                    .cloned()
+                    .collect::<Vec<_>>()
+                    .join(", ")
             ),
         });
     }
@@ -207,7 +209,12 @@ pub fn load<M: Module>(
                 "{} tensor(s) in the file have no place in the configured network (another \
                  configuration?), e.g. {}",
                 unused.len(),
-                unused.iter().take(5).map(|s| s.as_str()).collect::<Vec<_>>().join(", ")
+                unused
+                    .iter()
+                    .take(5)
+                    .map(|s| s.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
             ),
         });
     }

@@ -10,8 +10,8 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use burn::prelude::*;
-use safetensors::tensor::{Dtype, TensorView};
 use safetensors::SafeTensors;
+use safetensors::tensor::{Dtype, TensorView};
 
 use super::card::ModelCard;
 use super::named::{self, HostTensor};
@@ -37,7 +37,8 @@ pub fn save_module<M: Module>(module: &M, path: &Path) -> Result<()> {
     let views: Vec<(String, TensorView<'_>)> = bytes
         .iter()
         .map(|(name, shape, raw)| {
-            let view = TensorView::new(Dtype::F32, shape.clone(), raw).expect("shape holds the data");
+            let view =
+                TensorView::new(Dtype::F32, shape.clone(), raw).expect("shape holds the data");
             (name.clone(), view)
         })
         .collect();
@@ -56,17 +57,26 @@ pub fn read_safetensors(path: &Path) -> Result<BTreeMap<String, HostTensor>> {
         file: path.to_path_buf(),
         message,
     };
-    let st = SafeTensors::deserialize(&bytes).map_err(|err| bad(format!("not a safetensors file: {err}")))?;
+    let st = SafeTensors::deserialize(&bytes)
+        .map_err(|err| bad(format!("not a safetensors file: {err}")))?;
     let mut out = BTreeMap::new();
     for (name, view) in st.tensors() {
         let data: Vec<f32> = match view.dtype() {
-            Dtype::F32 => view.data().chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect(),
+            Dtype::F32 => view
+                .data()
+                .chunks_exact(4)
+                .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+                .collect(),
             Dtype::F64 => view
                 .data()
                 .chunks_exact(8)
                 .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")) as f32)
                 .collect(),
-            other => return Err(bad(format!("tensor `{name}` has dtype {other:?}; expected F32 or F64"))),
+            other => {
+                return Err(bad(format!(
+                    "tensor `{name}` has dtype {other:?}; expected F32 or F64"
+                )));
+            }
         };
         let tensor = HostTensor::new(view.shape().to_vec(), data)
             .ok_or_else(|| bad(format!("tensor `{name}`: data and shape disagree")))?;
@@ -100,7 +110,10 @@ impl Weights {
             None => None,
         };
         let segmentation = match &card.segmentation {
-            Some(config) => Some(load_module(config.init(device), &dir.join(SEGMENTATION_FILE))?),
+            Some(config) => Some(load_module(
+                config.init(device),
+                &dir.join(SEGMENTATION_FILE),
+            )?),
             None => None,
         };
         Ok(Weights {
@@ -125,5 +138,4 @@ impl Weights {
         scenes::io::write_atomic(&dir.join(CARD_FILE), &json)?;
         Ok(())
     }
-
 }

@@ -25,9 +25,9 @@ use crate::weights::Weights;
 
 /// One object to estimate in a frame.
 ///
-/// Without a hint, the weights' segmentation network finds the object (label = class index
-/// + 1); its mask's tight box is the crop's start, where DenseFusion's LineMod script takes the
-/// bounding rectangle of the largest contour.
+/// Without a hint, the weights' segmentation network finds the object (its label is the class
+/// index plus one); the mask's tight box starts the crop, where DenseFusion's LineMod script
+/// takes the bounding rectangle of the largest contour.
 #[derive(Debug, Clone)]
 pub struct ObjectRequest {
     /// BOP object id (must be in the weights' card).
@@ -59,21 +59,12 @@ pub struct ObjectEstimate {
 }
 
 /// Options of the pipeline.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct EstimatorOptions {
     /// Refinement iterations; `None` uses the card's default (no refiner: 0).
     pub refine_iterations: Option<usize>,
     /// Seed of the point subsampling (combined with the object id).
     pub seed: u64,
-}
-
-impl Default for EstimatorOptions {
-    fn default() -> Self {
-        EstimatorOptions {
-            refine_iterations: None,
-            seed: 0,
-        }
-    }
 }
 
 /// The fixed-weight pose pipeline.

@@ -177,3 +177,24 @@ pub fn densefusion_objects(dataset: Dataset) -> Vec<CardObject> {
         })
         .collect()
 }
+
+/// One class per catalogue object, in id order; symmetric where BOP's model info lists a
+/// symmetry (or where `symmetric_ids` says so).
+pub fn catalogue_objects(
+    catalogue: &scenes::Catalogue,
+    symmetric_ids: Option<&[u32]>,
+) -> Vec<CardObject> {
+    catalogue
+        .iter()
+        .enumerate()
+        .map(|(class_index, model)| CardObject {
+            class_index,
+            obj_id: model.id,
+            name: model.name.clone(),
+            symmetric: match symmetric_ids {
+                Some(ids) => ids.contains(&model.id),
+                None => model.info.is_symmetric(),
+            },
+        })
+        .collect()
+}

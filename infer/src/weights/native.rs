@@ -139,3 +139,20 @@ impl Weights {
         Ok(())
     }
 }
+
+impl Weights {
+    /// Freshly initialised networks for `card` (seeded): the starting point of training, and
+    /// a stand-in for tests and benchmarks.
+    pub fn random(card: ModelCard, seed: u64, device: &Device) -> Self {
+        device.seed(seed);
+        let estimator = card.estimator.init(device);
+        let refiner = card.refiner.as_ref().map(|c| c.init(device));
+        let segmentation = card.segmentation.as_ref().map(|c| c.init(device));
+        Weights {
+            card,
+            estimator,
+            refiner,
+            segmentation,
+        }
+    }
+}

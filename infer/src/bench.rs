@@ -12,7 +12,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
 use crate::model::{PoseNet, PoseNetConfig, PoseRefineNet};
-use crate::poses::{best_hypothesis, refine};
+use crate::poses::{best_hypotheses, refine};
 use crate::weights::named::trainable_params;
 
 /// Which network size to measure.
@@ -137,10 +137,10 @@ fn one_object(est: &PoseNet, refiner: &PoseRefineNet, x: &Inputs, iterations: us
         x.choose.clone(),
         x.obj.clone(),
     );
-    let (pose, _) = best_hypothesis(&out, &x.cloud, 0);
+    let (pose, _) = best_hypotheses(&out, &[&x.cloud])[0];
     let history = refine(
         refiner,
-        std::slice::from_ref(&x.cloud),
+        &[&x.cloud],
         out.embedding,
         x.obj.clone(),
         &[pose],

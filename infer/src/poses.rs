@@ -43,38 +43,46 @@ impl MetricPose {
     }
 }
 
-/// The estimator's choice for batch item `b`: the point of highest confidence, its normalised
-/// quaternion and `p_i + t_i`. Returns the pose and that confidence.
-pub fn best_hypothesis(out: &PoseOutput, points_m: &[[f32; 3]], b: usize) -> (MetricPose, f64) {
+/// The estimator's choice for every batch item: the point of highest confidence, its
+/// normalised quaternion and `p_i + t_i`, with that confidence. `clouds[b]` is item b's cloud
+/// (metres). Each output tensor is read back to the host once for the whole batch.
+pub fn best_hypotheses(out: &PoseOutput, clouds: &[&[[f32; 3]]]) -> Vec<(MetricPose, f64)> {
     let [_, n, _] = out.confidence.dims();
-    let item = |t: &Tensor<3>, width: usize| -> Vec<f32> {
+    let host = |t: &Tensor<3>| -> Vec<f32> {
         t.clone()
-            .slice(s![b..b + 1])
-            .reshape([n * width])
             .into_data()
             .convert::<f32>()
             .try_into_vec::<f32>()
             .expect("f32 network outputs")
     };
-    let conf = item(&out.confidence, 1);
-    let rot = item(&out.rotation, 4);
-    let tra = item(&out.translation, 3);
-    // First index of the maximum, as torch.max reports it.
-    let best = (0..n).fold(0, |best, i| if conf[i] > conf[best] { i } else { best });
-    let q = Quaternion::new(
-        rot[4 * best] as f64,
-        rot[4 * best + 1] as f64,
-        rot[4 * best + 2] as f64,
-        rot[4 * best + 3] as f64,
-    )
-    .normalized();
-    let p = points_m[best];
-    let t_m = DVec3::new(
-        p[0] as f64 + tra[3 * best] as f64,
-        p[1] as f64 + tra[3 * best + 1] as f64,
-        p[2] as f64 + tra[3 * best + 2] as f64,
-    );
-    (MetricPose { q, t_m }, conf[best] as f64)
+    let conf = host(&out.confidence);
+    let rot = host(&out.rotation);
+    let tra = host(&out.translation);
+    clouds
+        .iter()
+        .enumerate()
+        .map(|(b, points_m)| {
+            let conf = &conf[b * n..(b + 1) * n];
+            let rot = &rot[4 * b * n..4 * (b + 1) * n];
+            let tra = &tra[3 * b * n..3 * (b + 1) * n];
+            // First index of the maximum, as torch.max reports it.
+            let best = (0..n).fold(0, |best, i| if conf[i] > conf[best] { i } else { best });
+            let q = Quaternion::new(
+                rot[4 * best] as f64,
+                rot[4 * best + 1] as f64,
+                rot[4 * best + 2] as f64,
+                rot[4 * best + 3] as f64,
+            )
+            .normalized();
+            let p = points_m[best];
+            let t_m = DVec3::new(
+                p[0] as f64 + tra[3 * best] as f64,
+                p[1] as f64 + tra[3 * best + 1] as f64,
+                p[2] as f64 + tra[3 * best + 2] as f64,
+            );
+            (MetricPose { q, t_m }, conf[best] as f64)
+        })
+        .collect()
 }
 
 /// The cloud in the object frame of `pose`: `R^T (p - t)`, as f32 for the refiner.
@@ -110,7 +118,7 @@ pub fn compose(pose: &MetricPose, q2: Quaternion, t2_m: DVec3) -> MetricPose {
 /// Returns the pose after every iteration, `[iteration][b]`.
 pub fn refine(
     refiner: &PoseRefineNet,
-    clouds: &[Vec<[f32; 3]>],
+    clouds: &[&[[f32; 3]]],
     emb: Tensor<3>,
     obj: Tensor<1, Int>,
     poses: &[MetricPose],
@@ -118,7 +126,7 @@ pub fn refine(
 ) -> Vec<Vec<MetricPose>> {
     let device = emb.device();
     let b = clouds.len();
-    let n = clouds.first().map_or(0, Vec::len);
+    let n = clouds.first().map_or(0, |c| c.len());
     let mut current = poses.to_vec();
     let mut history = Vec::with_capacity(iterations);
     for _ in 0..iterations {

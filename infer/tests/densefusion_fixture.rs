@@ -8,30 +8,13 @@ use std::path::{Path, PathBuf};
 
 use burn::prelude::*;
 use pam_infer::model::{PoseNetConfig, PoseRefineNetConfig};
-use pam_infer::poses::{best_hypothesis, refine};
+use pam_infer::poses::{best_hypotheses, refine};
 use pam_infer::weights::densefusion::{load_estimator, load_refiner};
 use pam_infer::weights::named::collect;
 use safetensors::SafeTensors;
 
-fn fixture_dir() -> Option<PathBuf> {
-    let dir = match std::env::var_os("PAM_DENSEFUSION_FIXTURE") {
-        Some(d) => PathBuf::from(d),
-        None => {
-            let shared = std::env::var_os("PAM_SHARED")
-                .map(PathBuf::from)
-                .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared"));
-            shared.join("fixtures/densefusion-linemod")
-        }
-    };
-    if dir.join("case.json").is_file() {
-        return Some(dir);
-    }
-    if std::env::var("CI").is_ok_and(|v| v == "true") {
-        panic!("DenseFusion fixture missing at {dir:?}: set PAM_SHARED or PAM_DENSEFUSION_FIXTURE");
-    }
-    eprintln!("skipping: DenseFusion fixture not found at {dir:?}");
-    None
-}
+#[path = "../../scenes/tests/common/mod.rs"]
+mod common;
 
 #[derive(serde::Deserialize)]
 struct Case {
@@ -99,6 +82,14 @@ fn pose_row_diff(got: [f64; 7], want: &[f64]) -> f64 {
     q_plus.min(q_minus).max(t)
 }
 
+/// `$PAM_DENSEFUSION_FIXTURE`, else the shared fixture (a skip when missing, outside CI).
+fn fixture_dir() -> Option<PathBuf> {
+    match std::env::var_os("PAM_DENSEFUSION_FIXTURE") {
+        Some(dir) => Some(PathBuf::from(dir)),
+        None => common::shared("fixtures/densefusion-linemod"),
+    }
+}
+
 fn read_case(dir: &Path) -> (Case, Expected) {
     let case: Case = serde_json::from_str(&std::fs::read_to_string(dir.join("case.json")).unwrap())
         .expect("case.json: num_points, num_obj, obj_index, refine_iterations, crop_hw");
@@ -150,7 +141,7 @@ fn densefusion_checkpoints_reproduce_the_reference_outputs_and_poses() {
     }
 
     let cloud: Vec<[f32; 3]> = points.chunks_exact(3).map(|p| [p[0], p[1], p[2]]).collect();
-    let (pose0, _) = best_hypothesis(&out, &cloud, 0);
+    let (pose0, _) = best_hypotheses(&out, &[&cloud])[0];
     let poses = expected.f64("poses");
     assert_eq!(poses.len(), 7 * (case.refine_iterations + 1));
     let d0 = pose_row_diff(pose0.to_row(), &poses[..7]);
@@ -158,7 +149,7 @@ fn densefusion_checkpoints_reproduce_the_reference_outputs_and_poses() {
     assert!(d0 <= 1e-4, "estimator pose differs by {d0:e}");
     let history = refine(
         &refiner,
-        &[cloud],
+        &[&cloud],
         out.embedding,
         obj,
         &[pose0],

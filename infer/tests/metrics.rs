@@ -17,22 +17,8 @@ use scenes::mesh::{LoadOptions, Mesh};
 use scenes::models_info::read_models_info;
 use scenes::{Pose, Quaternion};
 
-/// `shared/<sub>` (env `PAM_SHARED` or `../shared` beside the workspace); `None`, a skip,
-/// when missing outside CI; a panic under `CI=true`.
-fn shared(sub: &str) -> Option<PathBuf> {
-    let root = std::env::var_os("PAM_SHARED")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared"));
-    let path = root.join(sub);
-    if path.exists() {
-        return Some(path);
-    }
-    if std::env::var("CI").is_ok_and(|v| v == "true") {
-        panic!("shared data {sub} is missing (looked at {path:?}); set PAM_SHARED");
-    }
-    eprintln!("skipping: shared data {sub} not found (set PAM_SHARED)");
-    None
-}
+#[path = "../../scenes/tests/common/mod.rs"]
+mod common;
 
 fn close(a: f64, b: f64, tol: f64) -> bool {
     (a - b).abs() <= tol
@@ -211,12 +197,12 @@ fn f64s<const N: usize>(v: &serde_json::Value) -> [f64; N] {
 fn fixture_metrics_linemod() {
     let fixture = match std::env::var_os("PAM_METRICS_FIXTURE") {
         Some(p) => PathBuf::from(p),
-        None => match shared("fixtures/metrics-linemod/expected.json") {
+        None => match common::shared("fixtures/metrics-linemod/expected.json") {
             Some(p) => p,
             None => return,
         },
     };
-    let Some(models_dir) = shared("meshes/lm/models_eval") else {
+    let Some(models_dir) = common::shared("meshes/lm/models_eval") else {
         return;
     };
     let text = std::fs::read_to_string(&fixture).unwrap();

@@ -3,8 +3,6 @@
 //! round-trip, objects batched in one pass give what they give one at a time, and unusable
 //! objects are reported with their reason while the others are still estimated.
 
-use std::path::PathBuf;
-
 use burn::prelude::*;
 use image::{GrayImage, Luma, Rgb, RgbImage};
 use pam_infer::pipeline::{
@@ -15,20 +13,8 @@ use pam_infer::weights::densefusion::import;
 use pam_infer::weights::named::collect;
 use scenes::catalogue::Dataset;
 
-fn fixture_dir() -> Option<PathBuf> {
-    let shared = std::env::var_os("PAM_SHARED")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared"));
-    let dir = shared.join("fixtures/densefusion-linemod");
-    if dir.join("pose_model.pth").is_file() {
-        return Some(dir);
-    }
-    if std::env::var("CI").is_ok_and(|v| v == "true") {
-        panic!("DenseFusion fixture missing at {dir:?}: set PAM_SHARED");
-    }
-    eprintln!("skipping: DenseFusion fixture not found at {dir:?}");
-    None
-}
+#[path = "../../scenes/tests/common/mod.rs"]
+mod common;
 
 /// A 640x480 frame: a textured plane at 900 mm with two raised blocks at 800 mm.
 fn frame() -> (RgbdFrame, GrayImage, GrayImage) {
@@ -82,7 +68,9 @@ fn estimator(dir: &std::path::Path, device: &Device) -> (PoseEstimator, tempfile
 
 #[test]
 fn batched_objects_match_one_at_a_time_and_bad_objects_get_reasons() {
-    let Some(dir) = fixture_dir() else { return };
+    let Some(dir) = common::shared("fixtures/densefusion-linemod") else {
+        return;
+    };
     let device = Device::default();
     let (est, _folder) = estimator(&dir, &device);
     let (frame, mask_a, mask_b) = frame();
@@ -176,7 +164,9 @@ fn batched_objects_match_one_at_a_time_and_bad_objects_get_reasons() {
 
 #[test]
 fn a_weights_folder_for_another_configuration_names_the_tensor() {
-    let Some(dir) = fixture_dir() else { return };
+    let Some(dir) = common::shared("fixtures/densefusion-linemod") else {
+        return;
+    };
     let device = Device::default();
     let (_, folder) = estimator(&dir, &device);
     // Claim a YCB-sized head in the card: the LineMod tensors no longer fit.

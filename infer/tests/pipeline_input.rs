@@ -12,23 +12,8 @@ use pam_infer::pipeline::{
 use scenes::bop::{self, BopDataset, CameraEntry, DatasetCamera, GtEntry};
 use scenes::{Intrinsics, LoadOptions, Mesh, Pose};
 
-/// `shared/<sub>` (env `PAM_SHARED`, else `../shared` beside the workspace), or `None` (a
-/// skip, with a note) when missing; missing data fails the test under `CI=true`.
-fn shared(sub: &str) -> Option<PathBuf> {
-    let dir = match std::env::var_os("PAM_SHARED") {
-        Some(p) => PathBuf::from(p),
-        None => PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared"),
-    };
-    let path = dir.join(sub);
-    if path.exists() {
-        return Some(path);
-    }
-    if std::env::var("CI").is_ok_and(|v| v == "true") {
-        panic!("shared data {sub} is missing (looked at {path:?}); set PAM_SHARED");
-    }
-    eprintln!("skipping: shared data {sub} not found (set PAM_SHARED)");
-    None
-}
+#[path = "../../scenes/tests/common/mod.rs"]
+mod common;
 
 const W: u32 = 64;
 const H: u32 = 48;
@@ -310,8 +295,8 @@ fn nearest(points_mm: &[[f64; 3]], vertices: &[[f64; 3]]) -> Vec<f64> {
 #[test]
 fn real_linemod_points_lie_on_the_posed_model() {
     let (Some(src), Some(models)) = (
-        shared("real/Linemod_preprocessed/data/01"),
-        shared("meshes/lm/models"),
+        common::shared("real/Linemod_preprocessed/data/01"),
+        common::shared("meshes/lm/models"),
     ) else {
         return;
     };

@@ -19,7 +19,7 @@ use super::normalise::normalised_crop;
 use super::outcome::NotEstimated;
 use super::points::{PointSample, sample_points};
 use crate::error::Result;
-use crate::poses::{MetricPose, best_hypothesis, refine};
+use crate::poses::{MetricPose, best_hypotheses, refine};
 use crate::segmentation::{LabelMap, segment};
 use crate::weights::Weights;
 
@@ -263,14 +263,11 @@ impl PoseEstimator {
         let classes: Vec<i32> = ready.iter().map(|p| p.class as i32).collect();
         let obj = Tensor::<1, Int>::from_data(TensorData::new(classes, [b]), device);
         let out = est.estimate(points, emb, obj.clone());
-        let initial: Vec<(MetricPose, f64)> = (0..b)
-            .map(|i| best_hypothesis(&out, &ready[i].sample.points_m, i))
-            .collect();
+        let clouds: Vec<&[[f32; 3]]> = ready.iter().map(|p| p.sample.points_m.as_slice()).collect();
+        let initial = best_hypotheses(&out, &clouds);
         let iterations = self.iterations();
         let mut current: Vec<MetricPose> = initial.iter().map(|(p, _)| *p).collect();
         if let (Some(refiner), true) = (&self.weights.refiner, iterations > 0) {
-            let clouds: Vec<Vec<[f32; 3]>> =
-                ready.iter().map(|p| p.sample.points_m.clone()).collect();
             let history = refine(refiner, &clouds, out.embedding, obj, &current, iterations);
             if let Some(last) = history.last() {
                 current = last.clone();

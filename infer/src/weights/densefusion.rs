@@ -192,6 +192,18 @@ fn expect_kind(ckpt: &DenseFusionCheckpoint, path: &Path, want: CheckpointKind) 
     Ok(())
 }
 
+/// Loads a checkpoint already read into `module`, after checking it holds a `want` network.
+fn load_into<M: burn::module::Module>(
+    ckpt: DenseFusionCheckpoint,
+    path: &Path,
+    want: CheckpointKind,
+    module: M,
+) -> Result<M> {
+    expect_kind(&ckpt, path, want)?;
+    let mut tensors = ckpt.translated(want);
+    named::load(module, &mut tensors, path, |_| false)
+}
+
 /// Loads a DenseFusion `pose_model*.pth` into an estimator built from `config` (which must be
 /// the base DenseFusion configuration with the checkpoint's K).
 pub fn load_estimator(
@@ -200,9 +212,7 @@ pub fn load_estimator(
     device: &burn::prelude::Device,
 ) -> Result<PoseNet> {
     let ckpt = DenseFusionCheckpoint::read(path)?;
-    expect_kind(&ckpt, path, CheckpointKind::Estimator)?;
-    let mut tensors = ckpt.translated(CheckpointKind::Estimator);
-    named::load(config.init(device), &mut tensors, path, |_| false)
+    load_into(ckpt, path, CheckpointKind::Estimator, config.init(device))
 }
 
 /// Loads a DenseFusion `pose_refine_model*.pth` into a refiner built from `config`.
@@ -212,9 +222,7 @@ pub fn load_refiner(
     device: &burn::prelude::Device,
 ) -> Result<PoseRefineNet> {
     let ckpt = DenseFusionCheckpoint::read(path)?;
-    expect_kind(&ckpt, path, CheckpointKind::Refiner)?;
-    let mut tensors = ckpt.translated(CheckpointKind::Refiner);
-    named::load(config.init(device), &mut tensors, path, |_| false)
+    load_into(ckpt, path, CheckpointKind::Refiner, config.init(device))
 }
 
 /// A weights folder's content from DenseFusion checkpoints: the base configuration with the
@@ -244,7 +252,13 @@ pub fn import(
         Dataset::YcbVideo => (1000, scenes::Intrinsics::YCBV_CAMERA_1, 2),
     };
     let config = PoseNetConfig::densefusion(num_points, k);
-    let est = load_estimator(&config, estimator, device)?;
+    // The checkpoint was read once above (for K); load from it rather than reading it again.
+    let est = load_into(
+        ckpt,
+        estimator,
+        CheckpointKind::Estimator,
+        config.init(device),
+    )?;
     let (refiner_config, refiner_net) = match refiner {
         Some(path) => {
             let rc = PoseRefineNetConfig::new(num_points, k);

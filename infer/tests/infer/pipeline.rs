@@ -13,8 +13,7 @@ use pam_infer::weights::densefusion::import;
 use pam_infer::weights::named::collect;
 use scenes::catalogue::Dataset;
 
-#[path = "../../scenes/tests/common/mod.rs"]
-mod common;
+use crate::common;
 
 /// A 640x480 frame: a textured plane at 900 mm with two raised blocks at 800 mm.
 fn frame() -> (RgbdFrame, GrayImage, GrayImage) {

@@ -17,8 +17,7 @@ use scenes::mesh::{LoadOptions, Mesh};
 use scenes::models_info::read_models_info;
 use scenes::{Pose, Quaternion};
 
-#[path = "../../scenes/tests/common/mod.rs"]
-mod common;
+use crate::common;
 
 fn close(a: f64, b: f64, tol: f64) -> bool {
     (a - b).abs() <= tol

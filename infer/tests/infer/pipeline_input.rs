@@ -12,8 +12,7 @@ use pam_infer::pipeline::{
 use scenes::bop::{self, BopDataset, CameraEntry, DatasetCamera, GtEntry};
 use scenes::{Intrinsics, LoadOptions, Mesh, Pose};
 
-#[path = "../../scenes/tests/common/mod.rs"]
-mod common;
+use crate::common;
 
 const W: u32 = 64;
 const H: u32 = 48;

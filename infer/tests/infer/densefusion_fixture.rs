@@ -13,8 +13,7 @@ use pam_infer::weights::densefusion::{load_estimator, load_refiner};
 use pam_infer::weights::named::collect;
 use safetensors::SafeTensors;
 
-#[path = "../../scenes/tests/common/mod.rs"]
-mod common;
+use crate::common;
 
 #[derive(serde::Deserialize)]
 struct Case {

@@ -7,6 +7,7 @@
 //! - [`model`] and [`catalogue`]: object models in millimetres with their BOP info (diameter,
 //!   extent, symmetries), loaded from BOP or YCB-Video folders, or the built-in
 //!   [`procedural`] objects when no folder is given.
+//! - [`annotated`]: one RGB-D frame with its ground truth, whatever dataset it came from.
 //! - [`bop`]: a writer and a reader for BOP dataset splits, as bop_toolkit reads them.
 //! - [`preset`]: TOML scene descriptions for the renderer, with the shipped presets.
 //!
@@ -16,6 +17,7 @@
 //! Units: millimetres in files and in [`geometry::Pose`] (BOP convention); the networks
 //! convert to metres at their boundary.
 
+pub mod annotated;
 pub mod bop;
 pub mod catalogue;
 pub mod error;
@@ -30,6 +32,7 @@ pub mod procedural;
 pub mod sampling;
 pub mod symmetry;
 
+pub use annotated::{AnnotatedFrame, AnnotatedObject};
 pub use catalogue::Catalogue;
 pub use error::{Error, Result};
 pub use geometry::{Intrinsics, Pose, Quaternion};

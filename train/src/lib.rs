@@ -1,3 +1,15 @@
-//! `pam-train`: training the PAM pose network, refiner and segmentation decoder (issue: train).
+//! `pam-train`: fitting the PAM pose network, its refiner and the segmentation decoder.
 //!
-//! Built on `scenes`; not yet implemented beyond this crate skeleton.
+//! What it is for: offline training jobs, from a BOP dataset (rendered by `pam-render` or
+//! real), YCB-Video's native layout, DenseFusion's `Linemod_preprocessed` layout or frames
+//! rendered on the fly, to a weights folder that `pam-infer` loads as it is. The networks are
+//! `pam-infer`'s (one definition for training and inference); this crate adds the data
+//! pipeline, the DenseFusion losses, the schedule and the runs (checkpoints, resume, metrics).
+//!
+//! What it is not for: deployed inference (`pam-infer`), rendering (`pam-render`).
+//!
+//! Units: millimetres in files and in `scenes` types, metres inside the networks and losses.
+
+pub mod error;
+
+pub use error::{Result, TrainError};

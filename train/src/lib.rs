@@ -11,5 +11,8 @@
 //! Units: millimetres in files and in `scenes` types, metres inside the networks and losses.
 
 pub mod error;
+pub mod param_ids;
+pub mod run_dir;
+pub mod schedule;
 
 pub use error::{Result, TrainError};

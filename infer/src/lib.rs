@@ -17,6 +17,7 @@
 //! (DenseFusion convention).
 
 pub mod backend;
+pub mod batch;
 pub mod bench;
 pub mod error;
 pub mod eval;

@@ -4,24 +4,12 @@
 //! The CSV is rewritten atomically every `--flush-every` images, and `--resume` skips the
 //! images it already holds.
 
-use std::collections::BTreeSet;
 use std::path::PathBuf;
 
-use indicatif::{ProgressBar, ProgressStyle};
-use pam_infer::pipeline::{
-    EstimatorOptions, ObjectHint, ObjectRequest, PixelBox, PoseEstimator, RgbdFrame,
-};
-use pam_infer::{InferError, Result};
+use pam_infer::Result;
+use pam_infer::batch::{MaskSource, SplitRun, run_split, split_images};
+use pam_infer::pipeline::{EstimatorOptions, PoseEstimator};
 use scenes::bop::{BopSplit, PoseEstimate, read_results, write_results};
-
-/// Where each object's pixels come from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum MaskSource {
-    /// The split's `mask_visib/` PNGs (ground truth).
-    Visib,
-    /// The visible boxes (`bbox_visib`) of `scene_gt_info.json`: every valid depth inside.
-    Box,
-}
 
 #[derive(clap::Args, Debug)]
 pub struct RunArgs {
@@ -72,102 +60,30 @@ pub fn run(args: RunArgs) -> Result<()> {
     } else {
         Vec::new()
     };
-    let done: BTreeSet<(u32, u32)> = estimates.iter().map(|e| (e.scene_id, e.im_id)).collect();
-    let mut images = Vec::new();
-    for scene_id in split.scene_ids()? {
-        if args.scene.is_some_and(|s| s != scene_id) {
-            continue;
-        }
-        let scene = split.scene(scene_id)?;
-        for im_id in scene.image_ids() {
-            if !done.contains(&(scene_id, im_id)) {
-                images.push((scene_id, im_id));
-            }
-        }
-    }
-    if let Some(max) = args.max_images {
-        images.truncate(max);
-    }
-    let known: BTreeSet<u32> = estimator
-        .weights
-        .card
-        .objects
-        .iter()
-        .map(|o| o.obj_id)
-        .collect();
-    let bar = ProgressBar::new(images.len() as u64).with_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} images, {per_sec}, eta {eta} {msg}")
-            .expect("valid template"),
-    );
-    let (mut estimated, mut failed, mut skipped) = (0usize, 0usize, 0usize);
-    let mut current_scene = None;
-    for (count, &(scene_id, im_id)) in images.iter().enumerate() {
-        if current_scene
-            .as_ref()
-            .is_none_or(|s: &scenes::bop::BopScene| s.scene_id() != scene_id)
-        {
-            current_scene = Some(split.scene(scene_id)?);
-        }
-        let scene = current_scene.as_ref().expect("scene opened above");
-        let frame = RgbdFrame::load_bop(scene, im_id)?;
-        let mut requests = Vec::new();
-        for (gt_id, gt) in scene.gt(im_id).iter().enumerate() {
-            if !known.contains(&gt.obj_id) {
-                skipped += 1;
-                continue;
-            }
-            let hint = match args.masks {
-                MaskSource::Visib => ObjectHint::Mask(scene.load_mask_visib(im_id, gt_id)?),
-                MaskSource::Box => {
-                    let info = scene.gt_info(im_id).and_then(|i| i.get(gt_id)).ok_or_else(|| {
-                        InferError::Invalid(format!(
-                            "scene {scene_id} image {im_id}: --masks box needs scene_gt_info.json"
-                        ))
-                    })?;
-                    match PixelBox::from_bop_bbox(info.bbox_visib, frame.width(), frame.height()) {
-                        Some(b) => ObjectHint::Box(b),
-                        None => {
-                            ObjectHint::Mask(image::GrayImage::new(frame.width(), frame.height()))
-                        }
-                    }
-                }
-            };
-            requests.push(ObjectRequest {
-                obj_id: gt.obj_id,
-                hint: Some(hint),
-            });
-        }
-        for outcome in estimator.estimate(&frame, &requests) {
-            match outcome.result {
-                Ok(e) => {
-                    estimated += 1;
-                    estimates.push(PoseEstimate {
-                        scene_id,
-                        im_id,
-                        obj_id: outcome.obj_id,
-                        score: e.confidence,
-                        pose: e.pose,
-                        time_s: outcome.time_s,
-                    });
-                }
-                Err(reason) => {
-                    failed += 1;
-                    tracing::debug!(scene_id, im_id, obj_id = outcome.obj_id, %reason, "not estimated");
-                }
-            }
-        }
-        bar.inc(1);
-        if (count + 1) % args.flush_every.max(1) == 0 {
-            write_results(&args.out, &estimates)?;
-        }
-    }
-    write_results(&args.out, &estimates)?;
-    bar.finish_and_clear();
+    let run = SplitRun {
+        masks: args.masks,
+        scene: args.scene,
+        max_images: args.max_images,
+        done: estimates.iter().map(|e| (e.scene_id, e.im_id)).collect(),
+        progress: true,
+    };
+    let images = split_images(&split, &run)?;
+    let counts = run_split(
+        &estimator,
+        &split,
+        &images,
+        &run,
+        &mut estimates,
+        args.flush_every,
+        |all| Ok(write_results(&args.out, all)?),
+    )?;
     eprintln!(
-        "{} images: {estimated} objects estimated, {failed} not estimated (run with \
-         RUST_LOG=debug for the reasons), {skipped} annotated objects not in the weights; \
-         results in {}",
-        images.len(),
+        "{} images: {} objects estimated, {} not estimated (run with RUST_LOG=debug for the \
+         reasons), {} annotated objects not in the weights; results in {}",
+        counts.images,
+        counts.estimated,
+        counts.not_estimated,
+        counts.unknown_objects,
         args.out.display()
     );
     Ok(())

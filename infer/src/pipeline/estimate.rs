@@ -300,9 +300,11 @@ impl PoseEstimator {
     }
 }
 
-/// The colour crop at the network's resolution (CHW, normalised), its size, and the chosen
-/// pixels' indices at that resolution.
-fn network_crop(
+/// The colour crop at the network's resolution (CHW, normalised), its size `[h, w]`, and the
+/// chosen pixels' indices at that resolution: `scale` is the estimator's `crop_scale` (the
+/// crop is resized by it with a triangle filter, and each point reads the scaled pixel it
+/// falls in). Training prepares its samples with the same function.
+pub fn network_crop(
     rgb: &RgbImage,
     crop: PixelBox,
     sample: &PointSample,

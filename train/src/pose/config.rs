@@ -1,0 +1,163 @@
+//! The pose training config (`config.json` of every run) and its presets: DenseFusion's
+//! LineMod and YCB-Video schedules (design §5), and `quick`, sized for a 2-core CPU.
+
+use burn::prelude::*;
+use pam_infer::model::{PamConfig, PamPaths, PoseNetConfig, PoseRefineNetConfig};
+
+use crate::data::SampleOptions;
+use crate::schedule::ScheduleRule;
+
+/// Everything a pose training run depends on besides its data.
+#[derive(Config, Debug)]
+pub struct PoseTrainingConfig {
+    /// The preset it was made from (`linemod`, `ycb`, `quick`, or `custom`), for the logs.
+    pub preset: String,
+    pub estimator: PoseNetConfig,
+    pub refiner: PoseRefineNetConfig,
+    /// How samples are cut from frames and augmented (augmentation applies to training only).
+    pub samples: SampleOptions,
+    /// Adam's learning rate at the start.
+    #[config(default = 1e-4)]
+    pub learning_rate: f64,
+    /// Adam's epsilon: PyTorch's 1e-8 (burn's default is 1e-5).
+    #[config(default = 1e-8)]
+    pub adam_epsilon: f64,
+    /// Samples whose gradients are summed per optimiser step (DenseFusion's `batch_size`).
+    #[config(default = 8)]
+    pub accumulation: usize,
+    /// The same while the refiner trains (each sample gives `refine_iterations` backwards).
+    #[config(default = 4)]
+    pub refine_accumulation: usize,
+    /// The confidence regulariser w at the start.
+    #[config(default = 0.015)]
+    pub w: f64,
+    #[config(default = 0.3)]
+    pub lr_rate: f64,
+    #[config(default = 0.3)]
+    pub w_rate: f64,
+    /// Mean validation distance (metres) below which lr and w decay once.
+    #[config(default = 0.016)]
+    pub decay_margin_m: f64,
+    /// Mean validation distance (metres) below which the refiner starts training.
+    #[config(default = 0.013)]
+    pub refine_margin_m: f64,
+    /// Refiner iterations per sample while it trains, and in validation once it does.
+    #[config(default = 2)]
+    pub refine_iterations: usize,
+    #[config(default = true)]
+    pub train_refiner: bool,
+    /// Model points per sample once the refiner trains (YCB: 2600; LineMod: unchanged).
+    pub refine_model_points: Option<usize>,
+    #[config(default = 500)]
+    pub epochs: usize,
+    /// Passes over the training items per epoch (LineMod: 20).
+    #[config(default = 1)]
+    pub repeat_epoch: usize,
+    /// At most this many training samples per epoch (the items are shuffled first).
+    pub max_samples_per_epoch: Option<usize>,
+    /// At most this many validation samples (evenly spaced over the validation items).
+    pub max_val_samples: Option<usize>,
+    /// The run's seed: initial weights, sample order, augmentation, dropout.
+    #[config(default = 0)]
+    pub seed: u64,
+}
+
+/// The presets `pam-train pose --preset` knows.
+pub const PRESETS: [&str; 3] = ["linemod", "ycb", "quick"];
+
+impl PoseTrainingConfig {
+    /// A preset for `num_objects` classes.
+    pub fn preset(name: &str, num_objects: usize) -> Option<Self> {
+        match name {
+            // DenseFusion's LineMod run: N = 500, the train set 20x per epoch, masks from the
+            // dataset's boxes.
+            "linemod" => {
+                let estimator = PoseNetConfig::new(500, num_objects);
+                let refiner = estimator.matching_refiner();
+                Some(
+                    PoseTrainingConfig::new(
+                        name.into(),
+                        estimator,
+                        refiner,
+                        SampleOptions::linemod(),
+                    )
+                    .with_repeat_epoch(20),
+                )
+            }
+            // DenseFusion's YCB-Video run: N = 1000, 2600 model points for the refiner.
+            "ycb" => {
+                let estimator = PoseNetConfig::new(1000, num_objects);
+                let refiner = estimator.matching_refiner();
+                Some(
+                    PoseTrainingConfig::new(name.into(), estimator, refiner, SampleOptions::ycb())
+                        .with_refine_model_points(Some(2600)),
+                )
+            }
+            // A CPU run of about an hour: infer's CPU-sized network, a faster learning rate
+            // and no refiner (its margins are not reached in that time).
+            "quick" => {
+                let estimator = PoseNetConfig::cpu(500, num_objects);
+                let refiner = estimator.matching_refiner();
+                Some(
+                    PoseTrainingConfig::new(
+                        name.into(),
+                        estimator,
+                        refiner,
+                        SampleOptions::quick(),
+                    )
+                    .with_learning_rate(3e-4)
+                    .with_epochs(6)
+                    .with_train_refiner(false)
+                    .with_max_val_samples(Some(300)),
+                )
+            }
+            _ => None,
+        }
+    }
+
+    /// The same run without attention modules (the paper's base), for ablations.
+    pub fn without_pam(mut self) -> Self {
+        self.estimator.pam = PamConfig::new().with_paths(PamPaths::None);
+        self.refiner.pam = self.estimator.pam.clone();
+        self
+    }
+
+    pub fn schedule_rule(&self) -> ScheduleRule {
+        ScheduleRule {
+            decay_margin_m: self.decay_margin_m,
+            refine_margin_m: self.refine_margin_m,
+            lr_rate: self.lr_rate,
+            w_rate: self.w_rate,
+            train_refiner: self.train_refiner,
+        }
+    }
+
+    /// Checks what the types cannot; the message names the field.
+    pub fn validate(&self) -> Result<(), String> {
+        self.estimator
+            .validate()
+            .map_err(|e| format!("estimator: {e}"))?;
+        self.refiner.validate().map_err(|e| format!("refiner: {e}"))?;
+        if self.refiner.num_points != self.estimator.num_points
+            || self.refiner.num_objects != self.estimator.num_objects
+        {
+            return Err("refiner: num_points and num_objects must match the estimator's".into());
+        }
+        if self.samples.num_points != self.estimator.num_points {
+            return Err(format!(
+                "samples.num_points {}: must equal estimator.num_points {}",
+                self.samples.num_points, self.estimator.num_points
+            ));
+        }
+        if self.accumulation == 0 || self.refine_accumulation == 0 {
+            return Err("accumulation, refine_accumulation: expected at least 1".into());
+        }
+        if !(self.learning_rate > 0.0 && self.learning_rate.is_finite()) {
+            return Err(format!("learning_rate {}: expected > 0", self.learning_rate));
+        }
+        if self.epochs == 0 || self.repeat_epoch == 0 {
+            return Err("epochs, repeat_epoch: expected at least 1".into());
+        }
+        Ok(())
+    }
+}

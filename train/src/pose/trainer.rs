@@ -1,0 +1,290 @@
+//! The estimator and refiner training steps (DenseFusion's `tools/train.py`): batch 1, the
+//! gradients of `accumulation` samples summed per Adam step, the refiner trained on the frozen
+//! estimator's best hypothesis with one backward per refinement iteration.
+
+use std::path::Path;
+
+use burn::optim::{AdamConfig, GradientsAccumulator, GradientsParams, ModuleOptimizer};
+use burn::prelude::*;
+use pam_infer::model::{PoseNet, PoseRefineNet};
+use pam_infer::weights::native::{load_module, save_module};
+
+use super::config::PoseTrainingConfig;
+use crate::data::PoseSample;
+use crate::error::{Result, TrainError};
+use crate::loss::{estimator_loss, refiner_loss};
+use crate::param_ids::with_path_ids;
+use crate::schedule::{Phase, Schedule, Transition};
+
+const ESTIMATOR_FILE: &str = "estimator.safetensors";
+const REFINER_FILE: &str = "refiner.safetensors";
+const OPTIMIZER_FILE: &str = "optimizer.bpk";
+
+/// What one sample gave: the loss and the distance of its most confident hypothesis (after
+/// the refinement iterations in the refiner phase), metres.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SampleStats {
+    pub loss: f64,
+    pub distance_m: f64,
+}
+
+/// The networks, the optimiser and the schedule of one run.
+pub struct PoseTrainer {
+    config: PoseTrainingConfig,
+    device: Device,
+    estimator: PoseNet,
+    refiner: PoseRefineNet,
+    optim: ModuleOptimizer,
+    estimator_grads: GradientsAccumulator<PoseNet>,
+    refiner_grads: GradientsAccumulator<PoseRefineNet>,
+    /// Samples accumulated since the last optimiser step.
+    pending: usize,
+    schedule: Schedule,
+}
+
+fn scalar(t: Tensor<1>) -> f64 {
+    t.into_scalar().elem::<f64>()
+}
+
+impl PoseTrainer {
+    /// Fresh networks on `device` (an autodiff device), initialised from the config's seed.
+    pub fn new(config: PoseTrainingConfig, device: Device) -> Result<Self> {
+        config
+            .validate()
+            .map_err(|e| TrainError::Invalid(format!("training config: {e}")))?;
+        if !device.is_autodiff() {
+            return Err(TrainError::Invalid(
+                "training needs an autodiff device (Device::flex().autodiff())".into(),
+            ));
+        }
+        device.seed(config.seed);
+        let estimator = with_path_ids(config.estimator.init(&device), "estimator");
+        let refiner = with_path_ids(config.refiner.init(&device), "refiner");
+        let schedule = Schedule::new(config.learning_rate, config.w);
+        let optim = adam(&config);
+        Ok(PoseTrainer {
+            config,
+            device,
+            estimator,
+            refiner,
+            optim,
+            estimator_grads: GradientsAccumulator::new(),
+            refiner_grads: GradientsAccumulator::new(),
+            pending: 0,
+            schedule,
+        })
+    }
+
+    pub fn config(&self) -> &PoseTrainingConfig {
+        &self.config
+    }
+
+    pub fn schedule(&self) -> &Schedule {
+        &self.schedule
+    }
+
+    pub fn device(&self) -> &Device {
+        &self.device
+    }
+
+    /// The estimator for inference (no autodiff, dropout off).
+    pub fn estimator(&self) -> PoseNet {
+        self.estimator.valid()
+    }
+
+    /// The refiner for inference.
+    pub fn refiner(&self) -> PoseRefineNet {
+        self.refiner.valid()
+    }
+
+    /// Seeds the device's generator (dropout) for an epoch, so that an epoch's randomness does
+    /// not depend on where an earlier process stopped.
+    pub fn seed_epoch(&self, epoch: usize) {
+        self.device
+            .seed(crate::data::derive_seed(self.config.seed, &[0xd70, epoch as u64]));
+    }
+
+    /// One training sample: forward, loss, backward, and an optimiser step every
+    /// `accumulation` samples.
+    pub fn train_sample(&mut self, sample: &PoseSample) -> SampleStats {
+        match self.schedule.phase {
+            Phase::Estimator => self.estimator_sample(sample),
+            Phase::Refiner => self.refiner_sample(sample),
+        }
+    }
+
+    fn estimator_sample(&mut self, sample: &PoseSample) -> SampleStats {
+        let t = sample.tensors(&self.device);
+        let out = self.estimator.forward(t.image, t.points.clone(), t.choose, t.class);
+        let l = estimator_loss(
+            &out,
+            t.points,
+            t.model_points,
+            t.target,
+            self.schedule.w,
+            sample.symmetric,
+        );
+        let stats = SampleStats {
+            loss: scalar(l.loss.clone()),
+            distance_m: scalar(l.distance_m),
+        };
+        let grads = GradientsParams::from_grads(l.loss.backward(), &self.estimator);
+        self.estimator_grads.accumulate(&self.estimator, grads);
+        self.pending += 1;
+        if self.pending >= self.config.accumulation {
+            self.step();
+        }
+        stats
+    }
+
+    fn refiner_sample(&mut self, sample: &PoseSample) -> SampleStats {
+        // The frozen estimator runs without autodiff and in eval mode (no dropout).
+        let estimator = self.estimator.valid();
+        let t = sample.tensors(&self.device.clone().inner());
+        let out = estimator.forward(t.image, t.points.clone(), t.choose, t.class.clone());
+        let l = estimator_loss(
+            &out,
+            t.points,
+            t.model_points.clone(),
+            t.target,
+            self.schedule.w,
+            sample.symmetric,
+        );
+        let ad = |x: Tensor<3>| x.autodiff();
+        let emb = ad(out.embedding);
+        let class = t.class.autodiff();
+        let model_points = ad(t.model_points);
+        let (mut points, mut target) = (ad(l.new_points), ad(l.new_target));
+        let mut last = SampleStats {
+            loss: 0.0,
+            distance_m: scalar(l.distance_m),
+        };
+        for _ in 0..self.config.refine_iterations {
+            let (q, tr) = self.refiner.forward(points.clone(), emb.clone(), class.clone());
+            let r = refiner_loss(
+                q,
+                tr,
+                model_points.clone(),
+                target,
+                points,
+                sample.symmetric,
+            );
+            let d = scalar(r.loss.clone());
+            last = SampleStats {
+                loss: d,
+                distance_m: d,
+            };
+            let grads = GradientsParams::from_grads(r.loss.backward(), &self.refiner);
+            self.refiner_grads.accumulate(&self.refiner, grads);
+            points = r.new_points;
+            target = r.new_target;
+        }
+        self.pending += 1;
+        if self.pending >= self.config.refine_accumulation {
+            self.step();
+        }
+        last
+    }
+
+    /// Applies the accumulated gradients (also called at the end of an epoch, so that no
+    /// partial sum crosses a checkpoint).
+    pub fn step(&mut self) {
+        if self.pending == 0 {
+            return;
+        }
+        let lr = self.schedule.learning_rate;
+        match self.schedule.phase {
+            Phase::Estimator => {
+                let grads = self.estimator_grads.grads();
+                self.estimator = self.optim.step(lr, self.estimator.clone(), grads);
+            }
+            Phase::Refiner => {
+                let grads = self.refiner_grads.grads();
+                self.refiner = self.optim.step(lr, self.refiner.clone(), grads);
+            }
+        }
+        self.pending = 0;
+    }
+
+    /// The distance (metres) of one validation sample: the estimator's most confident
+    /// hypothesis, refined `refine_iterations` times once the refiner trains. No autodiff.
+    pub fn validate_sample(&self, sample: &PoseSample) -> f64 {
+        let estimator = self.estimator.valid();
+        let t = sample.tensors(&self.device.clone().inner());
+        let out = estimator.forward(t.image, t.points.clone(), t.choose, t.class.clone());
+        let l = estimator_loss(
+            &out,
+            t.points,
+            t.model_points.clone(),
+            t.target,
+            self.schedule.w,
+            sample.symmetric,
+        );
+        if self.schedule.phase == Phase::Estimator {
+            return scalar(l.distance_m);
+        }
+        let refiner = self.refiner.valid();
+        let (mut points, mut target) = (l.new_points, l.new_target);
+        let mut distance = scalar(l.distance_m);
+        for _ in 0..self.config.refine_iterations {
+            let (q, tr) = refiner.forward(points.clone(), out.embedding.clone(), t.class.clone());
+            let r = refiner_loss(
+                q,
+                tr,
+                t.model_points.clone(),
+                target,
+                points,
+                sample.symmetric,
+            );
+            distance = scalar(r.loss);
+            points = r.new_points;
+            target = r.new_target;
+        }
+        distance
+    }
+
+    /// Feeds an epoch's mean validation distance to the schedule; on a decay or on the start
+    /// of refinement the optimiser is rebuilt (fresh moments), as DenseFusion does.
+    pub fn observe(&mut self, distance_m: f64) -> Transition {
+        self.step();
+        let t = self.schedule.observe(distance_m, &self.config.schedule_rule());
+        if t.decayed || t.started_refining {
+            self.optim = adam(&self.config);
+            self.estimator_grads = GradientsAccumulator::new();
+            self.refiner_grads = GradientsAccumulator::new();
+        }
+        t
+    }
+
+    /// Writes the networks and the optimiser state into `dir`.
+    pub fn save(&self, dir: &Path) -> Result<()> {
+        save_module(&self.estimator, &dir.join(ESTIMATOR_FILE))?;
+        save_module(&self.refiner, &dir.join(REFINER_FILE))?;
+        let path = dir.join(OPTIMIZER_FILE);
+        self.optim
+            .save(&path)
+            .map_err(|e| TrainError::Invalid(format!("{}: {e:?}", path.display())))?;
+        Ok(())
+    }
+
+    /// Restores what [`save`](Self::save) wrote, and the schedule state saved beside it.
+    pub fn load(&mut self, dir: &Path, schedule: Schedule) -> Result<()> {
+        self.step();
+        self.estimator = load_module(self.estimator.clone(), &dir.join(ESTIMATOR_FILE))?.train();
+        self.refiner = load_module(self.refiner.clone(), &dir.join(REFINER_FILE))?.train();
+        let path = dir.join(OPTIMIZER_FILE);
+        self.optim = adam(&self.config)
+            .load(&path)
+            .map_err(|e| TrainError::Invalid(format!("{}: {e:?}", path.display())))?;
+        self.estimator_grads = GradientsAccumulator::new();
+        self.refiner_grads = GradientsAccumulator::new();
+        self.schedule = schedule;
+        Ok(())
+    }
+}
+
+fn adam(config: &PoseTrainingConfig) -> ModuleOptimizer {
+    AdamConfig::new()
+        .with_epsilon(config.adam_epsilon as f32)
+        .init()
+}

@@ -14,5 +14,6 @@ pub mod error;
 pub mod param_ids;
 pub mod run_dir;
 pub mod schedule;
+pub mod seg;
 
 pub use error::{Result, TrainError};

@@ -1,0 +1,170 @@
+//! What a segmentation run is: the network, the optimiser, how many images and of what size,
+//! and which augmentations (design note §7.3-7.4). Written to the run folder's `config.json`;
+//! `--resume` continues with it.
+
+use std::path::Path;
+
+use burn::prelude::*;
+use pam_infer::model::segnet::SegNetConfig;
+
+use crate::error::TrainError;
+
+/// The augmentations of the training images (validation images are never augmented).
+#[derive(Config, Debug, PartialEq)]
+pub struct SegAugmentConfig {
+    /// DenseFusion's random choice, with equal chances, among no flip, a horizontal flip, a
+    /// vertical flip and both, applied to the image and its labels together.
+    #[config(default = true)]
+    pub flips: bool,
+    /// Standard deviation of the Gaussian noise added to every colour value, on the 0-255
+    /// scale (DenseFusion: 5 on its synthetic frames); 0 turns it off.
+    #[config(default = 0.0)]
+    pub pixel_noise_sigma: f32,
+    /// DenseFusion's `ColorJitter(0.2, 0.2, 0.2, 0.05)`. **Not available yet**: the jitter is
+    /// written by the data pipeline (`train::data`), not yet on this branch; a config that turns
+    /// it on is refused rather than silently trained without it.
+    #[config(default = false)]
+    pub color_jitter: bool,
+}
+
+/// A segmentation training run.
+#[derive(Config, Debug, PartialEq)]
+pub struct SegTrainingConfig {
+    /// The network; `num_classes` is the run's objects plus the background.
+    pub segnet: SegNetConfig,
+    /// Adam's learning rate, constant (DenseFusion: 1e-4).
+    #[config(default = 1e-4)]
+    pub learning_rate: f64,
+    /// Adam's epsilon (PyTorch's and so DenseFusion's 1e-8; burn's default is 1e-5).
+    #[config(default = 1e-8)]
+    pub adam_epsilon: f32,
+    /// Images per optimiser step, run as one real batch (BatchNorm sees them together, as
+    /// DenseFusion's batch of 3). Images of different sizes in one batch go through the
+    /// network in one forward pass per size and share one step.
+    #[config(default = 3)]
+    pub batch_size: usize,
+    /// Epochs to run in total (a resumed run continues up to this many).
+    #[config(default = 600)]
+    pub epochs: usize,
+    /// Training images per epoch, drawn without replacement from a fresh seeded shuffle of the
+    /// split (DenseFusion: 5000 random ones); `None`: every frame once.
+    #[config(default = "Some(5000)")]
+    pub samples_per_epoch: Option<usize>,
+    /// Validation images, the same seeded subset every epoch so that epochs compare
+    /// (DenseFusion: 1000); `None`: the whole split.
+    #[config(default = "Some(1000)")]
+    pub val_samples: Option<usize>,
+    /// The seed of every random choice: initialisation, order, augmentation.
+    #[config(default = 0)]
+    pub seed: u64,
+    /// Frames are resized by this factor before training and validation (1: the frame's own
+    /// size, as DenseFusion; 0.5 for CPU runs). Colours are resampled bilinearly, labels by
+    /// nearest neighbour.
+    #[config(default = 1.0)]
+    pub image_scale: f64,
+    #[config(default = "SegAugmentConfig::new()")]
+    pub augment: SegAugmentConfig,
+}
+
+impl SegTrainingConfig {
+    /// DenseFusion's vanilla segmentation (§7): the full SegNet, Adam 1e-4, batch 3, 5000
+    /// training and 1000 validation images per epoch, 600 epochs, full-size frames, flips and
+    /// pixel noise sigma 5. ColorJitter is off until it is available (see
+    /// [`SegAugmentConfig::color_jitter`]).
+    pub fn densefusion(num_objects: usize) -> Self {
+        Self::new(SegNetConfig::densefusion(num_objects + 1))
+            .with_augment(SegAugmentConfig::new().with_pixel_noise_sigma(5.0))
+    }
+
+    /// A few minutes on a CPU: the quarter-width SegNet on half-size frames, 3 epochs of 60
+    /// images, 20 validation images.
+    pub fn quick(num_objects: usize) -> Self {
+        Self::new(SegNetConfig::cpu(num_objects + 1))
+            .with_epochs(3)
+            .with_samples_per_epoch(Some(60))
+            .with_val_samples(Some(20))
+            .with_image_scale(0.5)
+    }
+
+    /// A preset by name (`densefusion`, `quick`).
+    pub fn preset(name: &str, num_objects: usize) -> crate::Result<Self> {
+        match name {
+            "densefusion" => Ok(Self::densefusion(num_objects)),
+            "quick" => Ok(Self::quick(num_objects)),
+            other => Err(TrainError::Invalid(format!(
+                "segmentation preset `{other}`: expected `densefusion` or `quick`"
+            ))),
+        }
+    }
+
+    /// Checks the config against itself and the run's `num_objects`; `file` is where it came
+    /// from, for the message.
+    pub fn validate(&self, file: &Path, num_objects: usize) -> crate::Result<()> {
+        let fail = |field: &str, message: String| {
+            Err(TrainError::Config {
+                file: file.to_path_buf(),
+                field: field.to_string(),
+                message,
+            })
+        };
+        if num_objects == 0 || num_objects > 255 {
+            return fail(
+                "objects",
+                format!("{num_objects} objects; expected 1 to 255 (labels are 8-bit)"),
+            );
+        }
+        if self.segnet.num_classes != num_objects + 1 {
+            return fail(
+                "segnet.num_classes",
+                format!(
+                    "{}: expected the {num_objects} objects plus the background = {}",
+                    self.segnet.num_classes,
+                    num_objects + 1
+                ),
+            );
+        }
+        if !(self.learning_rate.is_finite() && self.learning_rate > 0.0) {
+            return fail(
+                "learning_rate",
+                format!("{}: expected a positive number", self.learning_rate),
+            );
+        }
+        if !(self.adam_epsilon.is_finite() && self.adam_epsilon > 0.0) {
+            return fail(
+                "adam_epsilon",
+                format!("{}: expected a positive number", self.adam_epsilon),
+            );
+        }
+        if self.batch_size == 0 {
+            return fail("batch_size", "0: expected at least 1".into());
+        }
+        if self.samples_per_epoch == Some(0) {
+            return fail("samples_per_epoch", "0: expected at least 1".into());
+        }
+        if self.val_samples == Some(0) {
+            return fail("val_samples", "0: expected at least 1".into());
+        }
+        if !(self.image_scale.is_finite() && self.image_scale > 0.0 && self.image_scale <= 4.0) {
+            return fail(
+                "image_scale",
+                format!("{}: expected a factor in (0, 4]", self.image_scale),
+            );
+        }
+        let sigma = self.augment.pixel_noise_sigma;
+        if !(sigma.is_finite() && sigma >= 0.0) {
+            return fail(
+                "augment.pixel_noise_sigma",
+                format!("{sigma}: expected 0 (off) or a positive standard deviation"),
+            );
+        }
+        if self.augment.color_jitter {
+            return fail(
+                "augment.color_jitter",
+                "true: ColorJitter is not available in this build yet (it comes with the data \
+                 pipeline's jitter); set it to false"
+                    .into(),
+            );
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,291 @@
+//! The images of a segmentation run: where frames come from, how one becomes a training or
+//! validation sample (labels, scale, augmentation), which frames an epoch visits, and how
+//! samples become the network's input tensors.
+//!
+//! [`SegFrames`] reads a BOP split through `scenes` directly; it has the `len` / `frame` shape
+//! of the data pipeline's `FrameSource`, for which it can be swapped once that is shared.
+//!
+//! Every random choice comes from a stream seeded by the run seed, a purpose and the epoch
+//! and sample indices ([`stream_seed`]), so a sample is augmented the same way however the
+//! epoch is batched, threaded or resumed.
+
+use std::path::Path;
+
+use burn::prelude::*;
+use image::imageops::{self, FilterType};
+use image::{GrayImage, RgbImage};
+use pam_infer::segmentation::{LabelMap, segnet_input};
+use rand::seq::SliceRandom;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use scenes::AnnotatedFrame;
+use scenes::bop::{BopScene, BopSplit};
+
+use super::config::SegAugmentConfig;
+use super::labels::{ClassMap, label_map};
+use crate::error::{Result, TrainError};
+
+/// The frames of a BOP split, every image of every scene, in scene then image order.
+#[derive(Debug, Clone)]
+pub struct SegFrames {
+    name: String,
+    scenes: Vec<BopScene>,
+    /// (index into `scenes`, im_id) of each frame.
+    frames: Vec<(usize, u32)>,
+}
+
+impl SegFrames {
+    /// Opens the split folder and reads every scene's annotations (images are read later, one
+    /// frame at a time). Fails on a split without images.
+    pub fn open_bop(split_dir: &Path) -> Result<Self> {
+        let split = BopSplit::open(split_dir)?;
+        let mut scenes = Vec::new();
+        let mut frames = Vec::new();
+        for scene_id in split.scene_ids()? {
+            let scene = split.scene(scene_id)?;
+            frames.extend(scene.image_ids().into_iter().map(|im| (scenes.len(), im)));
+            scenes.push(scene);
+        }
+        if frames.is_empty() {
+            return Err(TrainError::Scenes(scenes::Error::format(
+                split_dir,
+                "split",
+                "no images; expected scene folders (000000, ...) with scene_gt.json entries",
+            )));
+        }
+        Ok(SegFrames {
+            name: split_dir.display().to_string(),
+            scenes,
+            frames,
+        })
+    }
+
+    /// The split folder, for messages.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    pub fn len(&self) -> usize {
+        self.frames.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.frames.is_empty()
+    }
+
+    /// Frame `i` (`i < len()`) with its instances, read from its files.
+    pub fn frame(&self, i: usize) -> Result<AnnotatedFrame> {
+        let (scene, im_id) = self.frames[i];
+        Ok(self.scenes[scene].annotated_frame(im_id)?)
+    }
+}
+
+/// One image and its labels, at the size the network trains on.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SegSample {
+    pub rgb: RgbImage,
+    pub labels: LabelMap,
+}
+
+impl SegSample {
+    /// A sample, checking that the labels have the image's size.
+    pub fn new(rgb: RgbImage, labels: LabelMap) -> Result<Self> {
+        if rgb.dimensions() != (labels.width, labels.height) {
+            return Err(TrainError::Invalid(format!(
+                "a {}x{} image with a {}x{} label map",
+                rgb.width(),
+                rgb.height(),
+                labels.width,
+                labels.height
+            )));
+        }
+        Ok(SegSample { rgb, labels })
+    }
+
+    /// `(width, height)` in pixels.
+    pub fn size(&self) -> (u32, u32) {
+        self.rgb.dimensions()
+    }
+}
+
+/// The sample of `frame`: its label map, both resized by `scale` (1: unchanged). The size is
+/// rounded to whole pixels, at least 1; colours are resampled bilinearly and labels by nearest
+/// neighbour, so every label stays a class.
+pub fn frame_sample(frame: &AnnotatedFrame, classes: &ClassMap, scale: f64) -> Result<SegSample> {
+    frame.validate()?;
+    let labels = label_map(frame, classes);
+    let (w, h) = frame.rgb.dimensions();
+    let (sw, sh) = scaled_size(w, h, scale);
+    if (sw, sh) == (w, h) {
+        return SegSample::new(frame.rgb.clone(), labels);
+    }
+    let rgb = imageops::resize(&frame.rgb, sw, sh, FilterType::Triangle);
+    let small = imageops::resize(&gray(&labels), sw, sh, FilterType::Nearest);
+    SegSample::new(rgb, label_map_of(small))
+}
+
+/// `(w, h)` times `scale`, rounded, at least 1 pixel.
+pub fn scaled_size(w: u32, h: u32, scale: f64) -> (u32, u32) {
+    let s = |n: u32| ((f64::from(n) * scale).round() as u32).max(1);
+    (s(w), s(h))
+}
+
+fn gray(labels: &LabelMap) -> GrayImage {
+    GrayImage::from_raw(labels.width, labels.height, labels.labels.clone())
+        .expect("width * height labels")
+}
+
+fn label_map_of(img: GrayImage) -> LabelMap {
+    let (w, h) = img.dimensions();
+    LabelMap::new(w, h, img.into_raw()).expect("width * height labels")
+}
+
+/// Augments a training sample in place with `rng`: DenseFusion's flips (one of none,
+/// horizontal, vertical, both, equally likely; image and labels together), then Gaussian
+/// pixel noise (rounded and clamped to 0-255).
+pub fn augment(sample: &mut SegSample, aug: &SegAugmentConfig, rng: &mut ChaCha8Rng) {
+    if aug.flips {
+        let choice: u8 = rng.random_range(0..4);
+        let mut labels = gray(&sample.labels);
+        if choice & 1 != 0 {
+            imageops::flip_horizontal_in_place(&mut sample.rgb);
+            imageops::flip_horizontal_in_place(&mut labels);
+        }
+        if choice & 2 != 0 {
+            imageops::flip_vertical_in_place(&mut sample.rgb);
+            imageops::flip_vertical_in_place(&mut labels);
+        }
+        sample.labels = label_map_of(labels);
+    }
+    if aug.pixel_noise_sigma > 0.0 {
+        let normal = Normal::new(0.0f32, aug.pixel_noise_sigma).expect("a validated sigma");
+        for v in sample.rgb.iter_mut() {
+            *v = (f32::from(*v) + normal.sample(rng))
+                .round()
+                .clamp(0.0, 255.0) as u8;
+        }
+    }
+}
+
+/// What a random stream is for; part of its seed.
+#[derive(Debug, Clone, Copy)]
+#[repr(u64)]
+pub enum Stream {
+    /// The order of an epoch's training frames.
+    Order = 1,
+    /// The augmentation of one training sample.
+    Augment = 2,
+    /// burn's device generator, reseeded at each epoch.
+    Device = 3,
+    /// The validation subset.
+    Validation = 4,
+}
+
+/// The seed of stream `stream` for `(a, b)` (epoch, sample) under the run's `seed`:
+/// splitmix64 over the four, so nearby inputs give unrelated streams.
+pub fn stream_seed(seed: u64, stream: Stream, a: u64, b: u64) -> u64 {
+    fn mix(mut z: u64) -> u64 {
+        z = z.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+    [stream as u64, a, b]
+        .into_iter()
+        .fold(mix(seed), |h, v| mix(h ^ mix(v)))
+}
+
+/// The random generator of stream `stream` for `(a, b)`.
+pub fn stream_rng(seed: u64, stream: Stream, a: u64, b: u64) -> ChaCha8Rng {
+    ChaCha8Rng::seed_from_u64(stream_seed(seed, stream, a, b))
+}
+
+/// The frames epoch `epoch` trains on, in order: `count` frames (all of them when `None`)
+/// from a seeded shuffle of `0..frames`; more than `frames` take further shuffles, so no frame
+/// comes twice before every frame came once.
+pub fn epoch_order(frames: usize, count: Option<usize>, seed: u64, epoch: usize) -> Vec<usize> {
+    let count = count.unwrap_or(frames);
+    let mut order = Vec::with_capacity(count);
+    let mut round = 0u64;
+    while order.len() < count && frames > 0 {
+        let mut perm: Vec<usize> = (0..frames).collect();
+        perm.shuffle(&mut stream_rng(seed, Stream::Order, epoch as u64, round));
+        order.extend(perm.into_iter().take(count - order.len()));
+        round += 1;
+    }
+    order
+}
+
+/// The validation frames: `count` of `0..frames` (all when `None` or more than there are),
+/// the same seeded choice every epoch, ascending.
+pub fn validation_subset(frames: usize, count: Option<usize>, seed: u64) -> Vec<usize> {
+    let mut perm: Vec<usize> = (0..frames).collect();
+    perm.shuffle(&mut stream_rng(seed, Stream::Validation, 0, 0));
+    perm.truncate(count.unwrap_or(frames).min(frames));
+    perm.sort_unstable();
+    perm
+}
+
+/// Images of one size, as the network takes them.
+#[derive(Debug, Clone)]
+pub struct SegBatch {
+    /// `[n, 3, H', W']`, normalised as [`segnet_input`] does and padded to multiples of 32.
+    pub images: Tensor<4>,
+    /// `[n, H, W]` class indices of the unpadded images.
+    pub labels: Tensor<3, Int>,
+    /// The unpadded `(width, height)`.
+    pub size: (u32, u32),
+}
+
+impl SegBatch {
+    /// Images in the batch.
+    pub fn len(&self) -> usize {
+        self.images.dims()[0]
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Labelled pixels (`n * H * W`).
+    pub fn pixels(&self) -> usize {
+        let [n, h, w] = self.labels.dims();
+        n * h * w
+    }
+}
+
+/// The samples as batches on `device`, one per image size (in the order sizes first appear),
+/// since a tensor batch holds images of one size.
+pub fn to_batches(samples: &[SegSample], device: &Device) -> Vec<SegBatch> {
+    let mut sizes: Vec<(u32, u32)> = Vec::new();
+    for s in samples {
+        if !sizes.contains(&s.size()) {
+            sizes.push(s.size());
+        }
+    }
+    sizes
+        .into_iter()
+        .map(|size| {
+            let group: Vec<&SegSample> = samples.iter().filter(|s| s.size() == size).collect();
+            let images = Tensor::cat(
+                group.iter().map(|s| segnet_input(&s.rgb, device)).collect(),
+                0,
+            );
+            let labels: Vec<i64> = group
+                .iter()
+                .flat_map(|s| s.labels.labels.iter().map(|&l| i64::from(l)))
+                .collect();
+            let (w, h) = size;
+            let labels = Tensor::<3, Int>::from_data(
+                TensorData::new(labels, [group.len(), h as usize, w as usize]),
+                device,
+            );
+            SegBatch {
+                images,
+                labels,
+                size,
+            }
+        })
+        .collect()
+}

@@ -1,0 +1,33 @@
+//! Training DenseFusion's vanilla SegNet (design note §7): the per-pixel object segmentation
+//! whose masks start the pose pipeline when no masks are given.
+//!
+//! - [`config`]: the run's settings and the `densefusion` / `quick` presets;
+//! - [`labels`]: per-pixel class labels from a frame's visible masks;
+//! - [`data`]: frames, samples, augmentation, epoch order, input tensors;
+//! - [`loss`]: mean per-pixel cross-entropy;
+//! - [`iou`]: confusion matrix, pixel accuracy, per-class and mean IoU;
+//! - [`trainer`]: the network and its optimiser, steps, validation, checkpoints;
+//! - [`run`]: the whole run (epochs, metrics, resume, best network);
+//! - [`export`]: `best/` and merging it into a pam-infer weights folder;
+//! - [`summary`]: the run's report.
+//!
+//! Images go into the network as pam-infer's segmentation feeds them
+//! ([`pam_infer::segmentation::segnet_input`]: ImageNet normalisation on 0-255 values, padding
+//! to multiples of 32); the loss and scores cover the unpadded pixels only.
+
+pub mod config;
+pub mod data;
+pub mod export;
+pub mod iou;
+pub mod labels;
+pub mod loss;
+pub mod run;
+pub mod summary;
+pub mod trainer;
+
+pub use config::{SegAugmentConfig, SegTrainingConfig};
+pub use export::{SegExport, export_into};
+pub use labels::{ClassMap, label_map};
+pub use run::{SegEpochMetrics, run_seg_training, run_seg_training_on};
+pub use summary::SegRunSummary;
+pub use trainer::SegTrainer;

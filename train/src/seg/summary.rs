@@ -1,0 +1,85 @@
+//! What a finished segmentation run reports: every epoch's scores, which one was best and
+//! where its network is, and a short table for the terminal.
+
+use std::fmt;
+use std::path::PathBuf;
+
+use super::run::SegEpochMetrics;
+
+/// Epochs shown in the table besides the best ones (a 600-epoch run would not fit).
+const LAST_ROWS: usize = 10;
+
+/// The outcome of [`super::run_seg_training`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct SegRunSummary {
+    /// Every epoch of the run so far, resumed ones included.
+    pub epochs: Vec<SegEpochMetrics>,
+    /// The epoch of the lowest validation cross-entropy.
+    pub best_epoch: Option<usize>,
+    /// The exported best network (`best/`; empty when no epoch ran).
+    pub best_dir: PathBuf,
+    /// The objects, class order.
+    pub objects: Vec<u32>,
+}
+
+impl SegRunSummary {
+    /// The metrics of the best epoch.
+    pub fn best(&self) -> Option<&SegEpochMetrics> {
+        let best = self.best_epoch?;
+        self.epochs.iter().find(|m| m.epoch == best)
+    }
+}
+
+fn opt(v: Option<f64>) -> String {
+    v.map_or_else(|| "-".into(), |v| format!("{v:.3}"))
+}
+
+impl fmt::Display for SegRunSummary {
+    /// The epochs that improved the validation CE and the last few, then the best epoch's
+    /// IoU per class (`-`: the class was neither labelled nor predicted).
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(
+            f,
+            "{:>6} {:>9} {:>9} {:>9} {:>8} {:>6} {:>8} {:>7}",
+            "epoch", "train CE", "train acc", "val CE", "val acc", "mIoU", "obj mIoU", "img/s"
+        )?;
+        let n = self.epochs.len();
+        for (i, m) in self.epochs.iter().enumerate() {
+            if !(m.best || i + LAST_ROWS >= n) {
+                continue;
+            }
+            writeln!(
+                f,
+                "{:>6} {:>9.4} {:>9.3} {:>9.4} {:>8} {:>6} {:>8} {:>7.2}{}",
+                m.epoch,
+                m.train_ce,
+                m.train_pixel_accuracy,
+                m.val_ce,
+                opt(m.val_pixel_accuracy),
+                opt(m.val_mean_iou),
+                opt(m.val_mean_object_iou),
+                m.images_per_s,
+                if Some(m.epoch) == self.best_epoch {
+                    "  <- best"
+                } else {
+                    ""
+                }
+            )?;
+        }
+        match self.best() {
+            Some(best) => {
+                write!(f, "best epoch {} IoU:", best.epoch)?;
+                for (k, iou) in best.val_iou.iter().enumerate() {
+                    let name = match k {
+                        0 => "background".to_string(),
+                        k => format!("obj {}", self.objects[k - 1]),
+                    };
+                    write!(f, " {name} {}", opt(*iou))?;
+                }
+                writeln!(f)?;
+                write!(f, "best network: {}", self.best_dir.display())
+            }
+            None => write!(f, "no epoch ran"),
+        }
+    }
+}

@@ -1,0 +1,223 @@
+//! One segmentation network being trained: its optimiser steps on batches of samples, its
+//! validation scores, and its checkpoint (network, optimiser) in a folder.
+
+use std::path::Path;
+
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::prelude::*;
+use burn::tensor::Bytes;
+use pam_infer::model::segnet::SegNet;
+use pam_infer::weights::native::{SEGMENTATION_FILE, load_module, save_module};
+
+use super::config::SegTrainingConfig;
+use super::data::{SegSample, to_batches};
+use super::iou::Confusion;
+use super::loss::cross_entropy_sum;
+use crate::error::{Result, TrainError};
+use crate::param_ids::with_path_ids;
+
+/// The salt of the network's parameter ids (see [`with_path_ids`]).
+pub const SEGMENTATION_SALT: &str = "segmentation";
+/// The optimiser's state in a checkpoint folder (burnpack).
+pub const OPTIMIZER_FILE: &str = "optimizer.bpk";
+
+/// Cross-entropy and pixel counts of one step or one pass.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StepStats {
+    /// Sum of the per-pixel cross-entropy (nats).
+    pub ce_sum: f64,
+    pub pixels: u64,
+    /// Pixels whose highest logit is their label.
+    pub correct: u64,
+}
+
+impl StepStats {
+    pub fn add(&mut self, other: StepStats) {
+        self.ce_sum += other.ce_sum;
+        self.pixels += other.pixels;
+        self.correct += other.correct;
+    }
+
+    /// Mean cross-entropy per pixel (NaN before any pixel).
+    pub fn mean_ce(&self) -> f64 {
+        self.ce_sum / self.pixels as f64
+    }
+
+    /// Fraction of pixels right (NaN before any pixel).
+    pub fn pixel_accuracy(&self) -> f64 {
+        self.correct as f64 / self.pixels as f64
+    }
+}
+
+/// A validation pass: the mean cross-entropy and the confusion matrix.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Evaluation {
+    pub ce_sum: f64,
+    pub confusion: Confusion,
+}
+
+impl Evaluation {
+    /// Mean cross-entropy per pixel (NaN before any pixel).
+    pub fn mean_ce(&self) -> f64 {
+        self.ce_sum / self.confusion.total() as f64
+    }
+}
+
+/// The network being trained and its Adam state.
+pub struct SegTrainer {
+    config: SegTrainingConfig,
+    model: SegNet,
+    optim: ModuleOptimizer,
+    /// The autodiff device training runs on.
+    device: Device,
+}
+
+fn adam(config: &SegTrainingConfig) -> ModuleOptimizer {
+    AdamConfig::new().with_epsilon(config.adam_epsilon).init()
+}
+
+impl SegTrainer {
+    /// A freshly initialised network on `device` (its autodiff twin is used), with burn's
+    /// generator seeded by `init_seed` first: the same seed gives the same weights.
+    pub fn new(config: &SegTrainingConfig, init_seed: u64, device: &Device) -> Self {
+        let device = device.clone().autodiff();
+        device.seed(init_seed);
+        let model = with_path_ids(config.segnet.init(&device), SEGMENTATION_SALT);
+        SegTrainer {
+            config: config.clone(),
+            model,
+            optim: adam(config),
+            device,
+        }
+    }
+
+    /// The network and optimiser of a checkpoint folder written by [`SegTrainer::save`].
+    pub fn load(config: &SegTrainingConfig, dir: &Path, device: &Device) -> Result<Self> {
+        let device = device.clone().autodiff();
+        let model = with_path_ids(config.segnet.init(&device), SEGMENTATION_SALT);
+        // Loaded tensors are plain values; `train()` makes them parameters with gradients
+        // again, as they were configured.
+        let model = load_module(model, &dir.join(SEGMENTATION_FILE))?.train();
+        let path = dir.join(OPTIMIZER_FILE);
+        let bytes = scenes::io::read_bytes(&path)?;
+        let optim = adam(config)
+            .from_bytes(Bytes::from_bytes_vec(bytes))
+            .map_err(|e| {
+                TrainError::Scenes(scenes::Error::format(
+                    &path,
+                    "optimizer record",
+                    format!("{e}; expected the burnpack file a segmentation checkpoint writes"),
+                ))
+            })?;
+        Ok(SegTrainer {
+            config: config.clone(),
+            model,
+            optim,
+            device,
+        })
+    }
+
+    /// Writes the network (`segmentation.safetensors`) and the optimiser (`optimizer.bpk`)
+    /// into `dir`, each file atomically.
+    pub fn save(&self, dir: &Path) -> Result<()> {
+        save_module(&self.model.valid(), &dir.join(SEGMENTATION_FILE))?;
+        let path = dir.join(OPTIMIZER_FILE);
+        let bytes = self.optim.into_bytes().map_err(|e| {
+            TrainError::Invalid(format!("{}: cannot serialise: {e}", path.display()))
+        })?;
+        scenes::io::write_atomic(&path, &bytes)?;
+        Ok(())
+    }
+
+    /// The network (training mode, on the autodiff device).
+    pub fn model(&self) -> &SegNet {
+        &self.model
+    }
+
+    /// The autodiff device training runs on.
+    pub fn device(&self) -> &Device {
+        &self.device
+    }
+
+    /// One Adam step on the mean cross-entropy over every pixel of `samples` (one batch; see
+    /// [`SegTrainingConfig::batch_size`] for images of several sizes). Returns the loss and
+    /// accuracy before the step.
+    pub fn step(&mut self, samples: &[SegSample]) -> StepStats {
+        assert!(!samples.is_empty(), "a step needs at least one sample");
+        let batches = to_batches(samples, &self.device);
+        let pixels: usize = batches.iter().map(|b| b.pixels()).sum();
+        let mut total: Option<Tensor<1>> = None;
+        let mut correct = 0u64;
+        for batch in batches {
+            let (w, h) = batch.size;
+            let logits =
+                self.model
+                    .forward(batch.images)
+                    .slice(s![.., .., 0..h as usize, 0..w as usize]);
+            correct += count_correct(logits.clone().detach(), batch.labels.clone());
+            let ce = cross_entropy_sum(logits, batch.labels);
+            total = Some(match total {
+                Some(t) => t + ce,
+                None => ce,
+            });
+        }
+        let loss = total.expect("at least one batch") / pixels as f32;
+        let mean = f64::from(loss.clone().detach().into_scalar::<f32>());
+        let grads = GradientsParams::from_grads(loss.backward(), &self.model);
+        let model = self.model.clone();
+        self.model = self.optim.step(self.config.learning_rate, model, grads);
+        StepStats {
+            ce_sum: mean * pixels as f64,
+            pixels: pixels as u64,
+            correct,
+        }
+    }
+
+    /// Cross-entropy and confusion of the network (inference mode: BatchNorm on its running
+    /// statistics, no graph) on `samples`, `batch_size` images at a time.
+    pub fn evaluate(&self, samples: &[SegSample]) -> Evaluation {
+        evaluate(
+            &self.model,
+            samples,
+            self.config.batch_size,
+            &self.device.clone().without_autodiff(),
+        )
+    }
+}
+
+/// Pixels of `logits` `[n, C, H, W]` whose highest class is `labels` `[n, H, W]`.
+fn count_correct(logits: Tensor<4>, labels: Tensor<3, Int>) -> u64 {
+    let right = logits
+        .argmax(1)
+        .equal(labels.unsqueeze_dim::<4>(1))
+        .int()
+        .sum()
+        .into_scalar::<i64>();
+    right as u64
+}
+
+/// Cross-entropy and confusion of `model` in inference mode on `samples`, `batch` images at a
+/// time, on `device`.
+pub fn evaluate(
+    model: &SegNet,
+    samples: &[SegSample],
+    batch: usize,
+    device: &Device,
+) -> Evaluation {
+    let model = model.valid();
+    let mut confusion = Confusion::new(model.num_classes());
+    let mut ce_sum = 0.0;
+    for chunk in samples.chunks(batch.max(1)) {
+        for b in to_batches(chunk, device) {
+            let (w, h) = b.size;
+            let logits = model
+                .forward(b.images)
+                .slice(s![.., .., 0..h as usize, 0..w as usize]);
+            let truth: Vec<i64> = b.labels.clone().into_data().iter::<i64>().collect();
+            ce_sum += f64::from(cross_entropy_sum(logits.clone(), b.labels).into_scalar::<f32>());
+            let predicted: Vec<i64> = logits.argmax(1).into_data().iter::<i64>().collect();
+            confusion.add(&truth, &predicted);
+        }
+    }
+    Evaluation { ce_sum, confusion }
+}

@@ -11,5 +11,6 @@
 //! Units: millimetres in files and in `scenes` types, metres inside the networks and losses.
 
 pub mod error;
+pub mod loss;
 
 pub use error::{Result, TrainError};

@@ -12,6 +12,7 @@
 
 pub mod data;
 pub mod error;
+pub mod loss;
 pub mod param_ids;
 pub mod run_dir;
 pub mod schedule;

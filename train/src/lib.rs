@@ -14,6 +14,7 @@ pub mod data;
 pub mod error;
 pub mod loss;
 pub mod param_ids;
+pub mod pose;
 pub mod run_dir;
 pub mod schedule;
 pub mod seg;

@@ -131,6 +131,9 @@ pub struct SampleOptions {
     /// reading (DenseFusion's `minimum_num_pt`, 50, with its strict comparison).
     pub min_valid_depth_px: usize,
     pub augment: Augmentation,
+    /// The estimator's `crop_scale`: the colour crop is resized by it (pam-infer's
+    /// `network_crop`), so training sees what inference feeds the network. 1.0: none.
+    pub crop_scale: f64,
 }
 
 impl SampleOptions {
@@ -143,6 +146,7 @@ impl SampleOptions {
             crop: CropRule::DatasetBox,
             min_valid_depth_px: 50,
             augment: Augmentation::linemod(),
+            crop_scale: 1.0,
         }
     }
 
@@ -156,6 +160,7 @@ impl SampleOptions {
             crop: CropRule::Mask,
             min_valid_depth_px: 50,
             augment: Augmentation::ycb(),
+            crop_scale: 1.0,
         }
     }
 

@@ -13,9 +13,10 @@
 
 use burn::prelude::*;
 use pam_infer::pipeline::crop::CROP_STEP;
+use pam_infer::pipeline::estimate::network_crop;
 use pam_infer::pipeline::normalise::IMAGENET_STD;
 use pam_infer::pipeline::{
-    NotEstimated, ObjectHint, PixelBox, RgbdFrame, densefusion_crop, normalised_crop, sample_points,
+    NotEstimated, ObjectHint, PixelBox, RgbdFrame, densefusion_crop, sample_points,
 };
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -50,8 +51,11 @@ pub struct PoseSample {
     /// The colour crop, CHW `[3, H, W]`, each 0-255 value (plus pixel noise) `x` as
     /// `(x - mean) / std` with ImageNet's mean and std (DenseFusion's normalisation).
     pub image: Vec<f32>,
-    /// `[H, W]` of `image`: multiples of 40.
+    /// `[H, W]` of `image`: the crop's size (multiples of 40) times `crop_scale`.
     pub image_hw: [usize; 2],
+    /// `choose` at the network's resolution (the same as `choose` when `crop_scale` is 1):
+    /// what indexes the encoder's embedding.
+    pub network_choose: Vec<u32>,
     /// The crop in the frame.
     pub crop: PixelBox,
     /// N flat row-major indices into the crop, of pixels of the mask with depth.
@@ -115,7 +119,7 @@ impl PoseSample {
         let m = self.num_model_points();
         let flat = |p: &[[f32; 3]]| p.iter().flatten().copied().collect::<Vec<f32>>();
         // i32 like pam-infer's own inputs: burn converts to the backend's integer type.
-        let choose: Vec<i32> = self.choose.iter().map(|&c| c as i32).collect();
+        let choose: Vec<i32> = self.network_choose.iter().map(|&c| c as i32).collect();
         PoseTensors {
             image: Tensor::from_data(TensorData::new(self.image.clone(), [1, 3, h, w]), device),
             points: Tensor::from_data(TensorData::new(flat(&self.points_m), [1, n, 3]), device),
@@ -307,17 +311,18 @@ pub fn sample_with(
     if let Some(f) = &front {
         f.paste(&mut rgb, crop);
     }
-    let mut image = match normalised_crop(&rgb, crop) {
-        Ok(x) => x,
-        Err(e) => return Ok(Err(Skip::BadFrame(e.to_string()))),
-    };
+    let (mut image, image_hw, network_choose) =
+        match network_crop(&rgb, crop, &points, options.crop_scale) {
+            Ok(x) => x,
+            Err(e) => return Ok(Err(Skip::BadFrame(e.to_string()))),
+        };
     if aug.pixel_noise_sigma > 0.0 {
         // (x + n - mean) / std = normalised + n / std: the noise goes onto the 0-255 values
         // before normalisation, unclamped, as DenseFusion adds it.
         let normal = Normal::new(0.0f32, aug.pixel_noise_sigma)
             .map_err(|e| TrainError::Invalid(format!("augment.pixel_noise_sigma: {e}")))?;
         let mut rng = ChaCha8Rng::seed_from_u64(Stream::PixelNoise.seed(seed));
-        let plane = crop.area();
+        let plane = image_hw[0] * image_hw[1];
         for (c, values) in image.chunks_mut(plane).enumerate() {
             for v in values {
                 *v += normal.sample(&mut rng) / IMAGENET_STD[c];
@@ -352,8 +357,9 @@ pub fn sample_with(
 
     Ok(Ok(PoseSample {
         image,
-        image_hw: [crop.height() as usize, crop.width() as usize],
+        image_hw,
         crop,
+        network_choose: network_choose.into_iter().map(|c| c as u32).collect(),
         choose: points.choose,
         points_m,
         model_points_m,

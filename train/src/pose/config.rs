@@ -4,7 +4,7 @@
 use burn::prelude::*;
 use pam_infer::model::{PamConfig, PamPaths, PoseNetConfig, PoseRefineNetConfig};
 
-use crate::data::SampleOptions;
+use crate::data::{Augmentation, SampleOptions};
 use crate::schedule::ScheduleRule;
 
 /// Everything a pose training run depends on besides its data.
@@ -84,7 +84,8 @@ impl PoseTrainingConfig {
                     .with_repeat_epoch(20),
                 )
             }
-            // DenseFusion's YCB-Video run: N = 1000, 2600 model points for the refiner.
+            // DenseFusion's YCB-Video run: N = 1000, occlusion pasting from other training
+            // frames, 2600 model points for the refiner.
             "ycb" => {
                 let estimator = PoseNetConfig::new(1000, num_objects);
                 let refiner = estimator.matching_refiner();
@@ -103,7 +104,17 @@ impl PoseTrainingConfig {
                         name.into(),
                         estimator,
                         refiner,
-                        SampleOptions::quick(),
+                        // Rendered frames are cluttered and occluded already: jitter, pixel
+                        // noise and translation noise, no pasting.
+                        SampleOptions {
+                            num_points: 500,
+                            crop_scale: 0.4,
+                            augment: Augmentation {
+                                pixel_noise_sigma: 7.0,
+                                ..Augmentation::linemod()
+                            },
+                            ..SampleOptions::ycb()
+                        },
                     )
                     .with_learning_rate(3e-4)
                     .with_epochs(6)
@@ -137,11 +148,19 @@ impl PoseTrainingConfig {
         self.estimator
             .validate()
             .map_err(|e| format!("estimator: {e}"))?;
-        self.refiner.validate().map_err(|e| format!("refiner: {e}"))?;
+        self.refiner
+            .validate()
+            .map_err(|e| format!("refiner: {e}"))?;
         if self.refiner.num_points != self.estimator.num_points
             || self.refiner.num_objects != self.estimator.num_objects
         {
             return Err("refiner: num_points and num_objects must match the estimator's".into());
+        }
+        if (self.samples.crop_scale - self.estimator.crop_scale).abs() > 1e-12 {
+            return Err(format!(
+                "samples.crop_scale {}: must equal estimator.crop_scale {}",
+                self.samples.crop_scale, self.estimator.crop_scale
+            ));
         }
         if self.samples.num_points != self.estimator.num_points {
             return Err(format!(
@@ -153,7 +172,10 @@ impl PoseTrainingConfig {
             return Err("accumulation, refine_accumulation: expected at least 1".into());
         }
         if !(self.learning_rate > 0.0 && self.learning_rate.is_finite()) {
-            return Err(format!("learning_rate {}: expected > 0", self.learning_rate));
+            return Err(format!(
+                "learning_rate {}: expected > 0",
+                self.learning_rate
+            ));
         }
         if self.epochs == 0 || self.repeat_epoch == 0 {
             return Err("epochs, repeat_epoch: expected at least 1".into());

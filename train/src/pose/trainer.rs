@@ -43,7 +43,7 @@ pub struct PoseTrainer {
 }
 
 fn scalar(t: Tensor<1>) -> f64 {
-    t.into_scalar().elem::<f64>()
+    t.into_scalar::<f32>() as f64
 }
 
 impl PoseTrainer {
@@ -100,8 +100,10 @@ impl PoseTrainer {
     /// Seeds the device's generator (dropout) for an epoch, so that an epoch's randomness does
     /// not depend on where an earlier process stopped.
     pub fn seed_epoch(&self, epoch: usize) {
-        self.device
-            .seed(crate::data::derive_seed(self.config.seed, &[0xd70, epoch as u64]));
+        self.device.seed(crate::data::seeds::derive_seed(
+            self.config.seed,
+            &[0xd70, epoch as u64],
+        ));
     }
 
     /// One training sample: forward, loss, backward, and an optimiser step every
@@ -115,7 +117,9 @@ impl PoseTrainer {
 
     fn estimator_sample(&mut self, sample: &PoseSample) -> SampleStats {
         let t = sample.tensors(&self.device);
-        let out = self.estimator.forward(t.image, t.points.clone(), t.choose, t.class);
+        let out = self
+            .estimator
+            .forward(t.image, t.points.clone(), t.choose, t.class);
         let l = estimator_loss(
             &out,
             t.points,
@@ -160,7 +164,9 @@ impl PoseTrainer {
             distance_m: scalar(l.distance_m),
         };
         for _ in 0..self.config.refine_iterations {
-            let (q, tr) = self.refiner.forward(points.clone(), emb.clone(), class.clone());
+            let (q, tr) = self
+                .refiner
+                .forward(points.clone(), emb.clone(), class.clone());
             let r = refiner_loss(
                 q,
                 tr,
@@ -247,7 +253,9 @@ impl PoseTrainer {
     /// of refinement the optimiser is rebuilt (fresh moments), as DenseFusion does.
     pub fn observe(&mut self, distance_m: f64) -> Transition {
         self.step();
-        let t = self.schedule.observe(distance_m, &self.config.schedule_rule());
+        let t = self
+            .schedule
+            .observe(distance_m, &self.config.schedule_rule());
         if t.decayed || t.started_refining {
             self.optim = adam(&self.config);
             self.estimator_grads = GradientsAccumulator::new();

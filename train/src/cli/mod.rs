@@ -1,0 +1,4 @@
+//! The subcommands of `pam-train`.
+
+pub mod pose;
+pub mod presets;

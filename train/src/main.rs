@@ -1,0 +1,71 @@
+//! `pam-train`: fit the PAM pose network, its refiner and the segmentation decoder.
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod cli;
+
+const EXAMPLES: &str = "\
+Examples:
+  # render a dataset of the built-in objects, then train the CPU-sized network on it (~1 h)
+  pam-render --preset builtin --out datasets/demo --scenes 400
+  pam-train pose --data datasets/demo/train_pbr --val datasets/demo/test --preset quick \\
+            --out runs/demo
+
+  # continue that run after an interruption, from its last checkpoint
+  pam-train pose --out runs/demo --resume --data datasets/demo/train_pbr --val datasets/demo/test
+
+  # DenseFusion's LineMod schedule on real meshes (a GPU build: --features wgpu)
+  pam-train pose --data lm/train --val lm/test --models lm/models --preset linemod \\
+            --device wgpu --out runs/lm
+
+  # the same network without attention modules (the paper's base), for comparison
+  pam-train pose --data datasets/demo/train_pbr --val datasets/demo/test --preset quick \\
+            --no-pam --out runs/demo-base
+
+  # the segmentation decoder, added to the pose run's weights folder
+  pam-train seg --data datasets/demo/train_pbr --val datasets/demo/test --preset quick \\
+            --out runs/demo-seg --into runs/demo/best
+
+  # print a preset's full config (edit it and pass it back with --config)
+  pam-train presets --preset quick --objects 3";
+
+/// Offline training of the PAM pose network (DenseFusion + point-wise attention).
+#[derive(Parser, Debug)]
+#[command(name = "pam-train", version, after_help = EXAMPLES)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Train the estimator (and the refiner, once its margin is reached) on BOP splits.
+    Pose(cli::pose::PoseArgs),
+    /// Print a preset's training config as JSON.
+    Presets(cli::presets::PresetsArgs),
+}
+
+fn main() -> ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
+        )
+        .with_writer(std::io::stderr)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+        .init();
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Pose(args) => cli::pose::run(args),
+        Command::Presets(args) => cli::presets::run(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(err) => {
+            eprintln!("error: {err}");
+            ExitCode::FAILURE
+        }
+    }
+}

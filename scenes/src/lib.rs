@@ -9,6 +9,8 @@
 //!   [`procedural`] objects when no folder is given.
 //! - [`annotated`]: one RGB-D frame with its ground truth, whatever dataset it came from.
 //! - [`bop`]: a writer and a reader for BOP dataset splits, as bop_toolkit reads them.
+//! - [`real`]: readers for YCB-Video's native and DenseFusion's LineMod layouts, and the YCB
+//!   mesh-to-`points.xyz` alignment.
 //! - [`preset`]: TOML scene descriptions for the renderer, with the shipped presets.
 //!
 //! What it is not for: rendering (`render`), networks (`infer`), training (`train`). It has no
@@ -29,6 +31,7 @@ pub mod model;
 pub mod models_info;
 pub mod preset;
 pub mod procedural;
+pub mod real;
 pub mod sampling;
 pub mod symmetry;
 

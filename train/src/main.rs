@@ -42,7 +42,7 @@ struct Cli {
 #[derive(Subcommand, Debug)]
 enum Command {
     /// Train the estimator (and the refiner, once its margin is reached) on BOP splits.
-    Pose(cli::pose::PoseArgs),
+    Pose(Box<cli::pose::PoseArgs>),
     /// Print a preset's training config as JSON.
     Presets(cli::presets::PresetsArgs),
 }
@@ -58,7 +58,7 @@ fn main() -> ExitCode {
         .init();
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Pose(args) => cli::pose::run(args),
+        Command::Pose(args) => cli::pose::run(*args),
         Command::Presets(args) => cli::presets::run(args),
     };
     match result {

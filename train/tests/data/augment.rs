@@ -18,6 +18,7 @@ const STD: [f64; 3] = [0.229, 0.224, 0.225];
 
 fn options(augment: Augmentation) -> SampleOptions {
     SampleOptions {
+        crop_scale: 1.0,
         num_points: 100,
         num_model_points: 100,
         crop: CropRule::Mask,

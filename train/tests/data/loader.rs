@@ -97,6 +97,7 @@ impl FrameSource for Probe {
 
 fn sample_options() -> SampleOptions {
     SampleOptions {
+        crop_scale: 1.0,
         num_points: 60,
         num_model_points: 80,
         crop: CropRule::Mask,

@@ -11,6 +11,7 @@ use crate::fixtures::{self, K, ONE, SIDE_MM, cube_frame, table};
 
 fn plain(num_points: usize) -> SampleOptions {
     SampleOptions {
+        crop_scale: 1.0,
         num_points,
         num_model_points: 300,
         crop: CropRule::Mask,

@@ -43,6 +43,8 @@ struct Cli {
 enum Command {
     /// Train the estimator (and the refiner, once its margin is reached) on BOP splits.
     Pose(Box<cli::pose::PoseArgs>),
+    /// Train the segmentation decoder (SegNet) on the visible masks of BOP splits.
+    Seg(Box<cli::seg::SegArgs>),
     /// Print a preset's training config as JSON.
     Presets(cli::presets::PresetsArgs),
 }
@@ -59,6 +61,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Pose(args) => cli::pose::run(*args),
+        Command::Seg(args) => cli::seg::run(*args),
         Command::Presets(args) => cli::presets::run(args),
     };
     match result {

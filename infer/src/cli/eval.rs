@@ -39,6 +39,9 @@ pub struct EvalArgs {
     /// table layout. Default: recognised from the models folder's name.
     #[arg(long, value_parser = parse_benchmark)]
     pub benchmark: Option<Dataset>,
+    /// Evaluate only these object ids (e.g. the objects a network was trained for).
+    #[arg(long, value_delimiter = ',')]
+    pub objects: Vec<u32>,
 }
 
 pub(crate) fn parse_benchmark(s: &str) -> std::result::Result<Dataset, String> {
@@ -105,7 +108,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
     let opts = EvalOptions {
         symmetry: args.symmetry,
         only_images_with_estimates: args.only_estimated_images,
-        objects: None,
+        objects: (!args.objects.is_empty()).then(|| args.objects.clone()),
     };
     let report = evaluate(&results, &split, &catalogue, &opts)?;
     if report.unused_estimates > 0 {

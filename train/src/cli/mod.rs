@@ -2,3 +2,4 @@
 
 pub mod pose;
 pub mod presets;
+pub mod seg;

@@ -1,0 +1,87 @@
+//! `pam-train seg`: trains the segmentation decoder on a BOP split's visible masks, and can add
+//! the best network to a pose run's weights folder.
+
+use std::path::PathBuf;
+
+use pam_train::Result;
+use pam_train::seg::{SegTrainingConfig, export_into, run_seg_training};
+
+use super::pose::load_models;
+
+#[derive(clap::Args, Debug)]
+pub struct SegArgs {
+    /// The training split (BOP).
+    #[arg(long)]
+    pub data: PathBuf,
+    /// The validation split (BOP): cross-entropy and per-class IoU after every epoch.
+    #[arg(long)]
+    pub val: PathBuf,
+    /// The run folder.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// The models folder (for the object list). Default: the models/ folder beside the split.
+    #[arg(long)]
+    pub models: Option<PathBuf>,
+    /// The objects, BOP ids, in class order (label k + 1 is the k-th). Default: every object
+    /// of the models. Use the pose run's list to merge into its weights.
+    #[arg(long, value_delimiter = ',')]
+    pub objects: Vec<u32>,
+    /// densefusion or quick.
+    #[arg(long, default_value = "quick")]
+    pub preset: String,
+    /// A segmentation training config JSON instead of the preset.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Override the config's epochs.
+    #[arg(long)]
+    pub epochs: Option<usize>,
+    /// Override the config's seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Continue the run in --out from its last checkpoint.
+    #[arg(long)]
+    pub resume: bool,
+    /// Add the best network to this pam-infer weights folder (its card gets the decoder).
+    #[arg(long)]
+    pub into: Option<PathBuf>,
+    /// Backend: flex (default), ndarray or wgpu, where compiled in.
+    #[arg(long)]
+    pub device: Option<String>,
+}
+
+pub fn run(args: SegArgs) -> Result<()> {
+    let (catalogue, _) = load_models(&args.data, args.models.as_deref())?;
+    let objects: Vec<u32> = if args.objects.is_empty() {
+        catalogue.ids()
+    } else {
+        args.objects.clone()
+    };
+    let mut config = match &args.config {
+        Some(path) => scenes::io::read_json(path)?,
+        None => SegTrainingConfig::preset(&args.preset, objects.len())?,
+    };
+    if let Some(e) = args.epochs {
+        config.epochs = e;
+    }
+    if let Some(s) = args.seed {
+        config.seed = s;
+    }
+    let device = pam_infer::backend::device(args.device.as_deref())?.autodiff();
+    let summary = run_seg_training(
+        &config,
+        &args.data,
+        &args.val,
+        &objects,
+        &args.out,
+        args.resume,
+        &device,
+    )?;
+    if let Some(weights) = &args.into {
+        export_into(&summary.best_dir, weights)?;
+        eprintln!(
+            "added the segmentation network to {} (pam-infer now segments frames without masks)",
+            weights.display()
+        );
+    }
+    Ok(())
+}

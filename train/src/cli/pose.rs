@@ -153,7 +153,10 @@ pub fn run(args: PoseArgs) -> Result<()> {
         args.objects.clone()
     };
     let config = if args.resume {
-        let (_, saved): (_, PoseTrainingConfig) = pam_train::run_dir::RunDir::open(&args.out)?;
+        let (_, mut saved): (_, PoseTrainingConfig) = pam_train::run_dir::RunDir::open(&args.out)?;
+        if let Some(e) = args.epochs {
+            saved.epochs = e;
+        }
         saved
     } else {
         config_for(&args, objects.len())?

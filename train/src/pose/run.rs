@@ -106,7 +106,8 @@ fn bar(len: u64, show: bool, what: &str) -> ProgressBar {
     bar
 }
 
-/// Trains from `config` into `out`, or continues the run there when `resume`.
+/// Trains from `config` into `out`, or continues the run there when `resume` (with the run's
+/// saved config, except `epochs`, taken from `config`).
 pub fn run_pose_training(
     config: PoseTrainingConfig,
     data: &PoseRunData<'_>,
@@ -116,7 +117,9 @@ pub fn run_pose_training(
     progress: bool,
 ) -> Result<PoseRunSummary> {
     let (run, config) = if resume {
-        let (run, saved): (RunDir, PoseTrainingConfig) = RunDir::open(out)?;
+        // The saved config rules; only the number of epochs may grow.
+        let (run, mut saved): (RunDir, PoseTrainingConfig) = RunDir::open(out)?;
+        saved.epochs = config.epochs;
         (run, saved)
     } else {
         (RunDir::create(out, &config)?, config)

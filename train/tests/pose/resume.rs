@@ -1,0 +1,89 @@
+//! Two epochs in one process and one epoch, a stop and a resume give the same bytes: the
+//! weights, the optimiser's moments, the schedule and the sample order all survive the stop.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use burn::prelude::*;
+use pam_infer::model::PoseNetConfig;
+use pam_train::data::{BopSource, Loader, LoaderOptions, ObjectTable, Pastes, SampleOptions};
+use pam_train::pose::{PoseRunData, PoseTrainingConfig, run_pose_training};
+use scenes::catalogue::{Catalogue, CatalogueOptions};
+
+fn train(data_dir: &Path, out: &Path, epochs: usize, resume: bool) {
+    let catalogue = Catalogue::load(data_dir, &CatalogueOptions::default()).unwrap();
+    let ids = catalogue.ids();
+    let objects = Arc::new(ObjectTable::from_catalogue(&catalogue, &ids, 512, 0).unwrap());
+    let options = SampleOptions {
+        num_points: 50,
+        num_model_points: 50,
+        crop_scale: 0.4,
+        ..SampleOptions::ycb().without_augmentation()
+    };
+    let source = Arc::new(BopSource::open(&data_dir.join("train_pbr")).unwrap());
+    let loader = |seed| {
+        Loader::new(
+            source.clone(),
+            objects.clone(),
+            options,
+            Pastes::none(),
+            LoaderOptions {
+                seed,
+                workers: 1,
+                ..LoaderOptions::default()
+            },
+        )
+        .unwrap()
+    };
+    let (train, val) = (loader(1), loader(2));
+    let estimator = PoseNetConfig::cpu(50, ids.len());
+    let refiner = estimator.matching_refiner();
+    let config = PoseTrainingConfig::new("test".into(), estimator, refiner, options)
+        .with_accumulation(2)
+        .with_epochs(epochs)
+        .with_max_samples_per_epoch(Some(4))
+        .with_max_val_samples(Some(2))
+        .with_seed(9);
+    let data = PoseRunData {
+        train: &train,
+        val: &val,
+        objects: &objects,
+        catalogue: &catalogue,
+        inputs: vec![],
+    };
+    run_pose_training(config, &data, out, resume, Device::flex().autodiff(), false).unwrap();
+}
+
+#[test]
+fn a_resumed_run_continues_exactly() {
+    let _serial = super::DEVICE_RNG.lock().unwrap_or_else(|e| e.into_inner());
+    let data = tempfile::tempdir().unwrap();
+    super::render(data.path(), 1, 2, 11);
+    let runs = tempfile::tempdir().unwrap();
+    let (whole, split) = (runs.path().join("whole"), runs.path().join("split"));
+    train(data.path(), &whole, 2, false);
+    train(data.path(), &split, 1, false);
+    train(data.path(), &split, 2, true);
+    let read = |dir: &Path| std::fs::read(dir.join("last/estimator.safetensors")).unwrap();
+    assert!(read(&whole) == read(&split), "resumed weights differ");
+    let metrics = |dir: &Path| std::fs::read_to_string(dir.join("metrics.jsonl")).unwrap();
+    let strip = |m: String| -> Vec<serde_json::Value> {
+        m.lines()
+            .map(|l| {
+                let mut v: serde_json::Value = serde_json::from_str(l).unwrap();
+                let o = v.as_object_mut().unwrap();
+                o.remove("seconds");
+                o.remove("samples_per_second");
+                v
+            })
+            .collect()
+    };
+    assert_eq!(strip(metrics(&whole)), strip(metrics(&split)));
+    // And the runs did train: the second epoch's weights differ from the first's.
+    let first = tempfile::tempdir().unwrap();
+    train(data.path(), first.path(), 1, false);
+    assert!(
+        read(first.path()) != read(&whole),
+        "the second epoch changed nothing"
+    );
+}

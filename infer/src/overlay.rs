@@ -287,3 +287,58 @@ fn draw_segment(
         }
     }
 }
+
+/// Image `im_id` of `scene` with `estimates` drawn over it (and the ground truth of the
+/// objects the catalogue has a model of, when `gt`).
+pub fn overlay_image(
+    scene: &scenes::bop::BopScene,
+    im_id: u32,
+    estimates: &[&scenes::bop::PoseEstimate],
+    catalogue: &scenes::Catalogue,
+    gt: bool,
+    opts: &OverlayOptions,
+) -> crate::Result<RgbImage> {
+    use crate::InferError;
+    let rgb = scene.load_rgb(im_id)?;
+    let camera = scene.camera(im_id).ok_or_else(|| {
+        InferError::Invalid(format!(
+            "{}: image {im_id} has no entry in scene_camera.json",
+            scene.dir().display()
+        ))
+    })?;
+    let k = camera
+        .intrinsics(rgb.width(), rgb.height())
+        .ok_or_else(|| {
+            InferError::Invalid(format!(
+                "{}: image {im_id}: cam_K is not a pinhole matrix without skew",
+                scene.dir().display()
+            ))
+        })?;
+    let mut items = Vec::new();
+    for e in estimates {
+        let model = catalogue.get(e.obj_id).ok_or_else(|| {
+            InferError::Invalid(format!(
+                "object {} of the estimates has no model in the catalogue",
+                e.obj_id
+            ))
+        })?;
+        items.push(OverlayItem {
+            model,
+            pose: e.pose,
+            style: PoseStyle::Estimate,
+        });
+    }
+    if gt {
+        // Ground truth of objects without a model cannot be drawn; they are skipped.
+        for g in scene.gt(im_id) {
+            if let Some(model) = catalogue.get(g.obj_id) {
+                items.push(OverlayItem {
+                    model,
+                    pose: g.pose,
+                    style: PoseStyle::GroundTruth,
+                });
+            }
+        }
+    }
+    Ok(draw_overlay(&rgb, &k, &items, opts))
+}

@@ -15,6 +15,7 @@ pub mod error;
 pub mod loss;
 pub mod param_ids;
 pub mod pose;
+pub mod quickstart;
 pub mod run_dir;
 pub mod schedule;
 pub mod seg;

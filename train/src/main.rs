@@ -8,6 +8,9 @@ mod cli;
 
 const EXAMPLES: &str = "\
 Examples:
+  # everything on built-in defaults: render, train, estimate, evaluate, draw (~10 min)
+  pam-train quickstart --out quickstart
+
   # render a dataset of the built-in objects, then train the CPU-sized network on it (~1 h)
   pam-render --preset builtin --out datasets/demo --scenes 400
   pam-train pose --data datasets/demo/train_pbr --val datasets/demo/test --preset quick \\
@@ -41,6 +44,9 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
+    /// Render, train, estimate, evaluate and draw on built-in defaults (about 10 minutes on a
+    /// 2-core CPU): the whole path in one command.
+    Quickstart(cli::quickstart::QuickstartArgs),
     /// Train the estimator (and the refiner, once its margin is reached) on BOP splits.
     Pose(Box<cli::pose::PoseArgs>),
     /// Train the segmentation decoder (SegNet) on the visible masks of BOP splits.
@@ -60,6 +66,7 @@ fn main() -> ExitCode {
         .init();
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Quickstart(args) => cli::quickstart::run(args),
         Command::Pose(args) => cli::pose::run(*args),
         Command::Seg(args) => cli::seg::run(*args),
         Command::Presets(args) => cli::presets::run(args),

@@ -4,7 +4,7 @@
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-use pam_infer::overlay::{OverlayItem, OverlayOptions, PoseStyle, draw_overlay};
+use pam_infer::overlay::{OverlayOptions, overlay_image};
 use pam_infer::{InferError, Result};
 use scenes::bop::{BopSplit, PoseEstimate, read_results};
 use scenes::catalogue::Dataset;
@@ -90,50 +90,7 @@ pub fn run(args: OverlayArgs) -> Result<()> {
             scene = Some(split.scene(scene_id)?);
         }
         let scene = scene.as_ref().expect("just opened");
-        let rgb = scene.load_rgb(im_id)?;
-        let camera = scene.camera(im_id).ok_or_else(|| {
-            InferError::Invalid(format!(
-                "{}: image {im_id} has no entry in scene_camera.json",
-                scene.dir().display()
-            ))
-        })?;
-        let k = camera
-            .intrinsics(rgb.width(), rgb.height())
-            .ok_or_else(|| {
-                InferError::Invalid(format!(
-                    "{}: image {im_id}: cam_K is not a pinhole matrix without skew",
-                    scene.dir().display()
-                ))
-            })?;
-        let mut items = Vec::new();
-        for e in estimates {
-            let model = catalogue.get(e.obj_id).ok_or_else(|| {
-                InferError::Invalid(format!(
-                    "{}: object {} has no model in {}",
-                    args.results.display(),
-                    e.obj_id,
-                    models.display()
-                ))
-            })?;
-            items.push(OverlayItem {
-                model,
-                pose: e.pose,
-                style: PoseStyle::Estimate,
-            });
-        }
-        if args.gt {
-            // Ground truth of objects without a model cannot be drawn; they are skipped.
-            for gt in scene.gt(im_id) {
-                if let Some(model) = catalogue.get(gt.obj_id) {
-                    items.push(OverlayItem {
-                        model,
-                        pose: gt.pose,
-                        style: PoseStyle::GroundTruth,
-                    });
-                }
-            }
-        }
-        let drawn = draw_overlay(&rgb, &k, &items, &opts);
+        let drawn = overlay_image(scene, im_id, &estimates, &catalogue, args.gt, &opts)?;
         let mut png = Vec::new();
         drawn
             .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)

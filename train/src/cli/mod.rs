@@ -2,4 +2,5 @@
 
 pub mod pose;
 pub mod presets;
+pub mod quickstart;
 pub mod seg;

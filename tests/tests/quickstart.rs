@@ -1,0 +1,111 @@
+//! The README's main command, tiny: render -> train -> export -> estimate with pam-infer ->
+//! evaluate -> overlays, with every stage's output checked from the files it wrote.
+
+use burn::prelude::*;
+use pam_infer::pipeline::PoseEstimator;
+use pam_train::quickstart::{Quickstart, run_quickstart};
+use scenes::bop::{BopSplit, read_results};
+
+#[test]
+fn quickstart_runs_end_to_end() {
+    let dir = tempfile::tempdir().unwrap();
+    let q = Quickstart {
+        train_scenes: 2,
+        test_scenes: 1,
+        views_per_scene: 2,
+        image_size: Some([320, 240]),
+        epochs: 2,
+        samples_per_epoch: 6,
+        val_samples: 4,
+        num_points: 100,
+        overlays: 2,
+        progress: false,
+        ..Quickstart::new(dir.path().join("qs"))
+    };
+    let report = run_quickstart(&q).unwrap();
+
+    // Rendering: two BOP splits with ground truth of the three objects.
+    assert_eq!(report.frames_rendered, 2 * 2 + 2);
+    let train = BopSplit::open(&report.train_dir).unwrap();
+    let test = BopSplit::open(&report.test_dir).unwrap();
+    assert_eq!(train.scene_ids().unwrap().len(), 2);
+    let test_scene = test.scene(test.scene_ids().unwrap()[0]).unwrap();
+    assert_eq!(test_scene.image_ids().len(), 2);
+    let annotated: Vec<u32> = test_scene
+        .image_ids()
+        .iter()
+        .flat_map(|&im| {
+            test_scene
+                .gt(im)
+                .iter()
+                .map(|g| g.obj_id)
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    assert!(
+        annotated.iter().all(|id| q.objects.contains(id)),
+        "{annotated:?}"
+    );
+
+    // Training: one metrics line and one checkpoint per epoch, finite losses.
+    let metrics = std::fs::read_to_string(report.run_dir.join("metrics.jsonl")).unwrap();
+    let lines: Vec<serde_json::Value> = metrics
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 2);
+    for (i, l) in lines.iter().enumerate() {
+        assert_eq!(l["epoch"], i + 1);
+        assert!(l["train_loss"].as_f64().unwrap().is_finite());
+        assert!(l["val_distance_m"].as_f64().unwrap() > 0.0);
+        assert_eq!(l["samples"], 6);
+    }
+    assert!(
+        report
+            .run_dir
+            .join("checkpoints/epoch-0002/state.json")
+            .is_file()
+    );
+    assert_eq!(report.training.epochs.len(), 2);
+
+    // Export: the best weights load in pam-infer as they are, with the run's classes.
+    let estimator = PoseEstimator::load(&report.weights_dir, Device::flex()).unwrap();
+    let classes: Vec<u32> = estimator
+        .weights
+        .card
+        .objects
+        .iter()
+        .map(|o| o.obj_id)
+        .collect();
+    assert_eq!(classes, q.objects);
+    assert_eq!(estimator.weights.card.estimator.num_points, 100);
+
+    // Estimation: one finite pose per annotated instance of the test split.
+    let results = read_results(&report.results_csv).unwrap();
+    assert_eq!(results.len(), annotated.len());
+    assert_eq!(report.estimated, annotated.len());
+    for r in &results {
+        assert!(q.objects.contains(&r.obj_id));
+        assert!(r.pose.t_mm.is_finite() && r.pose.r.is_finite());
+        assert!(
+            r.pose.t_mm.z > 0.0,
+            "an object behind the camera: {:?}",
+            r.pose.t_mm
+        );
+    }
+
+    // Evaluation: every instance scored, the report written.
+    let evaluated: usize = report.eval.objects.iter().map(|o| o.instances).sum();
+    assert_eq!(evaluated, annotated.len());
+    assert!(report.eval.objects.iter().all(|o| o.missing == 0));
+    let md = std::fs::read_to_string(&report.eval_md).unwrap();
+    assert!(md.contains("ADD(-S)"), "{md}");
+
+    // Overlays: PNGs of the test images' size.
+    assert_eq!(report.overlays, 2);
+    for entry in std::fs::read_dir(&report.overlays_dir).unwrap() {
+        let img = image::open(entry.unwrap().path()).unwrap();
+        assert_eq!((img.width(), img.height()), (320, 240));
+    }
+    assert!(report.summary().contains("weights:"));
+}

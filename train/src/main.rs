@@ -31,6 +31,10 @@ Examples:
   pam-train seg --data datasets/demo/train_pbr --val datasets/demo/test --preset quick \\
             --out runs/demo-seg --into runs/demo/best
 
+  # the paper's Table II and the reduction sweep, one run per variant, one table
+  pam-train ablation --data datasets/demo/train_pbr --val datasets/demo/test --preset quick \
+            --out runs/ablation
+
   # print a preset's full config (edit it and pass it back with --config)
   pam-train presets --preset quick --objects 3";
 
@@ -51,6 +55,8 @@ enum Command {
     Pose(Box<cli::pose::PoseArgs>),
     /// Train the segmentation decoder (SegNet) on the visible masks of BOP splits.
     Seg(Box<cli::seg::SegArgs>),
+    /// The paper's ablation: base, CAP, GAP, CAP + GAP at r = 16 and r = 4 ... 64, one table.
+    Ablation(Box<cli::ablation::AblationArgs>),
     /// Print a preset's training config as JSON.
     Presets(cli::presets::PresetsArgs),
 }
@@ -69,6 +75,7 @@ fn main() -> ExitCode {
         Command::Quickstart(args) => cli::quickstart::run(args),
         Command::Pose(args) => cli::pose::run(*args),
         Command::Seg(args) => cli::seg::run(*args),
+        Command::Ablation(args) => cli::ablation::run(*args),
         Command::Presets(args) => cli::presets::run(args),
     };
     match result {

@@ -1,5 +1,6 @@
 //! The subcommands of `pam-train`.
 
+pub mod ablation;
 pub mod pose;
 pub mod presets;
 pub mod quickstart;

@@ -145,7 +145,30 @@ fn config_for(args: &PoseArgs, num_objects: usize) -> Result<PoseTrainingConfig>
     Ok(config)
 }
 
-pub fn run(args: PoseArgs) -> Result<()> {
+/// The loaders and objects of a run, from the command line.
+pub struct Prepared {
+    pub config: PoseTrainingConfig,
+    pub catalogue: Catalogue,
+    pub table: Arc<ObjectTable>,
+    pub train: Loader,
+    pub val: Loader,
+    pub inputs: Vec<String>,
+}
+
+impl Prepared {
+    pub fn data(&self) -> PoseRunData<'_> {
+        PoseRunData {
+            train: &self.train,
+            val: &self.val,
+            objects: &self.table,
+            catalogue: &self.catalogue,
+            inputs: self.inputs.clone(),
+        }
+    }
+}
+
+/// Reads the models, the config and the splits named by `args`.
+pub fn prepare(args: &PoseArgs) -> Result<Prepared> {
     let (catalogue, models_dir) = load_models(&args.data, args.models.as_deref())?;
     let objects: Vec<u32> = if args.objects.is_empty() {
         catalogue.ids()
@@ -204,28 +227,41 @@ pub fn run(args: PoseArgs) -> Result<()> {
             args.data.display()
         )));
     }
+    let inputs = vec![
+        args.data.display().to_string(),
+        args.val.display().to_string(),
+        models_dir.display().to_string(),
+    ];
+    Ok(Prepared {
+        config,
+        catalogue,
+        table,
+        train,
+        val,
+        inputs,
+    })
+}
+
+pub fn run(args: PoseArgs) -> Result<()> {
+    let p = prepare(&args)?;
     let device = pam_infer::backend::device(args.device.as_deref())?.autodiff();
     eprintln!(
         "training {} objects on {} items ({} validation) with the {} config into {}",
-        objects.len(),
-        train.len(),
-        val.len(),
-        config.preset,
+        p.table.len(),
+        p.train.len(),
+        p.val.len(),
+        p.config.preset,
         args.out.display()
     );
-    let data = PoseRunData {
-        train: &train,
-        val: &val,
-        objects: &table,
-        catalogue: &catalogue,
-        inputs: vec![
-            args.data.display().to_string(),
-            args.val.display().to_string(),
-            models_dir.display().to_string(),
-        ],
-    };
     let progress = std::io::IsTerminal::is_terminal(&std::io::stderr());
-    let summary = run_pose_training(config, &data, &args.out, args.resume, device, progress)?;
+    let summary = run_pose_training(
+        p.config.clone(),
+        &p.data(),
+        &args.out,
+        args.resume,
+        device,
+        progress,
+    )?;
     eprint!("{}", summary.table());
     match (summary.best_distance_m, summary.best_pass_rate) {
         (Some(d), Some(p)) => eprintln!(

@@ -10,6 +10,7 @@
 //!
 //! Units: millimetres in files and in `scenes` types, metres inside the networks and losses.
 
+pub mod bench;
 pub mod data;
 pub mod error;
 pub mod loss;

@@ -28,6 +28,9 @@ Examples:
   pam-train seg --data datasets/demo/train_pbr --val datasets/demo/test --preset quick \\
             --out runs/demo-seg --into runs/demo/best
 
+  # training samples/s of the base network and PAM, full-size and CPU-sized, on 2 threads
+  RAYON_NUM_THREADS=2 pam-train bench --config full,cpu --points 500 --repeats 10
+
   # print a preset's full config (edit it and pass it back with --config)
   pam-train presets --preset quick --objects 3";
 
@@ -45,6 +48,8 @@ enum Command {
     Pose(Box<cli::pose::PoseArgs>),
     /// Print a preset's training config as JSON.
     Presets(cli::presets::PresetsArgs),
+    /// Training samples per second, base and PAM, on synthetic samples.
+    Bench(cli::bench::BenchArgs),
 }
 
 fn main() -> ExitCode {
@@ -60,6 +65,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Pose(args) => cli::pose::run(*args),
         Command::Presets(args) => cli::presets::run(args),
+        Command::Bench(args) => cli::bench::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,0 +1,552 @@
+//! `pam-train bench`: the cost of one estimator training sample (forward, ADD loss, backward,
+//! and the Adam step amortised over its `accumulation` samples) through [`PoseTrainer`], for
+//! the base network and PAM (r = 16), on seeded synthetic samples. The weights and the data do
+//! not change the cost, so no dataset is needed; the figure is what `pam-train pose` pays per
+//! sample once the sample is prepared (sample preparation runs on the loader's threads).
+//!
+//! The timed figure is the trainer's own [`PoseTrainer::train_sample`], unchanged. The optional
+//! split (forward / loss / backward / Adam) comes from a second, instrumented copy of the same
+//! steps outside the trainer, since the trainer cannot be timed from inside; its sum is a
+//! cross-check of the trainer's figure, not the figure itself.
+
+use std::time::Instant;
+
+use burn::optim::{AdamConfig, GradientsAccumulator, GradientsParams};
+use burn::prelude::*;
+use pam_infer::bench::NetSize;
+use pam_infer::model::{PoseNet, PoseNetConfig};
+use pam_infer::pipeline::PixelBox;
+use pam_infer::weights::named::trainable_params;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use scenes::glam::{DQuat, DVec3};
+use serde::Serialize;
+
+use crate::data::{PoseSample, SampleOptions, SampleSource};
+use crate::error::{Result, TrainError};
+use crate::loss::estimator_loss;
+use crate::pose::{PoseTrainer, PoseTrainingConfig};
+
+/// With or without the attention modules.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum PamVariant {
+    /// DenseFusion's network, no attention (`pam-train pose --no-pam`).
+    Base,
+    /// PAM in Layout A with the config's reduction (r = 16).
+    Pam,
+}
+
+/// What to measure.
+#[derive(Debug, Clone)]
+pub struct TrainBenchConfig {
+    pub sizes: Vec<NetSize>,
+    pub variants: Vec<PamVariant>,
+    /// Points per sample, N (one row per value).
+    pub points: Vec<usize>,
+    /// Crop height and width in pixels, before the network's crop scale.
+    pub crop_hw: [usize; 2],
+    /// Model points per sample, M.
+    pub model_points: usize,
+    /// Object classes of the heads (LineMod: 13).
+    pub num_objects: usize,
+    /// Samples whose gradients are summed per Adam step (DenseFusion's batch size, 8).
+    pub accumulation: usize,
+    /// Untimed samples first; the default, one accumulation cycle, makes Adam's moments exist.
+    pub warmup: usize,
+    /// Timed samples without an Adam step (the median is reported). At least one sample with
+    /// a step is timed as well, after more samples if `repeats` ends before one.
+    pub repeats: usize,
+    /// Also time forward / loss / backward / Adam apart (a second pass per row).
+    pub split: bool,
+    pub seed: u64,
+    /// An autodiff device; `None`: flex with autodiff (burn's default device without flex).
+    pub device: Option<Device>,
+    /// The backend's name in the report; `None`: `flex` for the default device, else the
+    /// device's debug form.
+    pub backend: Option<String>,
+}
+
+impl Default for TrainBenchConfig {
+    fn default() -> Self {
+        TrainBenchConfig {
+            sizes: vec![NetSize::Full, NetSize::Cpu],
+            variants: vec![PamVariant::Base, PamVariant::Pam],
+            points: vec![500],
+            crop_hw: [120, 160],
+            model_points: 500,
+            num_objects: 13,
+            accumulation: 8,
+            warmup: 8,
+            repeats: 10,
+            split: false,
+            seed: 0,
+            device: None,
+            backend: None,
+        }
+    }
+}
+
+/// Times of the instrumented copy of one training sample, medians in milliseconds.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SplitTimes {
+    /// Uploading the sample and the estimator's forward pass (autodiff, training mode).
+    pub forward_ms: f64,
+    /// The estimator loss and its two scalars read back, as the trainer reads them.
+    pub loss_ms: f64,
+    /// `backward()` and adding the gradients to the accumulator.
+    pub backward_ms: f64,
+    /// One Adam step over the accumulated gradients.
+    pub adam_step_ms: f64,
+    /// `forward + loss + backward + adam_step / accumulation`.
+    pub total_ms: f64,
+}
+
+/// One measured (size, variant, points).
+#[derive(Debug, Clone, Serialize)]
+pub struct TrainBenchRow {
+    pub config: NetSize,
+    pub pam: PamVariant,
+    pub points: usize,
+    /// The crop before the crop scale, `[H, W]` pixels.
+    pub crop: [usize; 2],
+    /// What the colour encoder sees, `[H, W]` pixels.
+    pub network_hw: [usize; 2],
+    /// `sample_ms + adam_step_ms / accumulation`.
+    pub ms_per_sample: f64,
+    pub samples_per_second: f64,
+    /// Median of the timed samples without an Adam step.
+    pub sample_ms: f64,
+    pub sample_ms_min: f64,
+    pub sample_ms_max: f64,
+    /// What a sample with a step costs more than one without (median over those timed).
+    pub adam_step_ms: f64,
+    pub accumulation: usize,
+    /// Samples timed, with and without a step.
+    pub timed_samples: usize,
+    /// The estimator's trained parameters (PyTorch's count).
+    pub params: usize,
+    pub threads: usize,
+    pub backend: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub split: Option<SplitTimes>,
+}
+
+/// The whole report; `ms_per_sample` repeats the first row's.
+#[derive(Debug, Clone, Serialize)]
+pub struct TrainBenchReport {
+    pub ms_per_sample: f64,
+    pub backend: String,
+    pub threads: usize,
+    pub rows: Vec<TrainBenchRow>,
+}
+
+/// The training config of one row: the size's estimator (PAM or not) and its refiner, samples
+/// without augmentation (the trainer never sees it: the samples are made here).
+pub fn bench_training_config(
+    size: NetSize,
+    variant: PamVariant,
+    num_points: usize,
+    config: &TrainBenchConfig,
+) -> PoseTrainingConfig {
+    let estimator = size.config(num_points, config.num_objects);
+    let refiner = estimator.matching_refiner();
+    let samples = SampleOptions {
+        num_points,
+        num_model_points: config.model_points,
+        crop_scale: estimator.crop_scale,
+        ..SampleOptions::linemod().without_augmentation()
+    };
+    let training = PoseTrainingConfig::new("bench".into(), estimator, refiner, samples)
+        .with_accumulation(config.accumulation)
+        .with_seed(config.seed);
+    match variant {
+        PamVariant::Base => training.without_pam(),
+        PamVariant::Pam => training,
+    }
+}
+
+/// A random training sample for `net`, from `seed`: a `crop_hw` crop of normalised colour
+/// (standard normal values), N distinct crop pixels (with repeats only when N exceeds the
+/// crop), a cloud 75-85 cm in front of the camera, M model points in a 10 cm cube and their
+/// image under a random rotation and a translation of 80 cm along z, metres; an asymmetric
+/// object of class 0.
+pub fn synthetic_sample(
+    net: &PoseNetConfig,
+    crop_hw: [usize; 2],
+    model_points: usize,
+    seed: u64,
+) -> PoseSample {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let [h, w] = crop_hw;
+    let n = net.num_points;
+    let mut choose: Vec<u32> = if n <= h * w {
+        rand::seq::index::sample(&mut rng, h * w, n)
+            .into_iter()
+            .map(|c| c as u32)
+            .collect()
+    } else {
+        (0..n)
+            .map(|_| rng.random_range(0..(h * w) as u32))
+            .collect()
+    };
+    choose.sort_unstable();
+    // The mapping of pam-infer's `network_crop`: the scaled pixel each point falls in.
+    let sh = ((h as f64 * net.crop_scale).round() as usize).max(1);
+    let sw = ((w as f64 * net.crop_scale).round() as usize).max(1);
+    let network_choose = choose
+        .iter()
+        .map(|&c| {
+            let (r, col) = (c as usize / w, c as usize % w);
+            let r2 = ((r as f64 * net.crop_scale) as usize).min(sh - 1);
+            let c2 = ((col as f64 * net.crop_scale) as usize).min(sw - 1);
+            (r2 * sw + c2) as u32
+        })
+        .collect();
+    let image = (0..3 * sh * sw)
+        .map(|_| StandardNormal.sample(&mut rng))
+        .collect();
+    let points_m = (0..n)
+        .map(|_| {
+            [
+                rng.random_range(-0.05..0.05),
+                rng.random_range(-0.05..0.05),
+                rng.random_range(0.75..0.85),
+            ]
+        })
+        .collect();
+    let model_points_m: Vec<[f32; 3]> = (0..model_points)
+        .map(|_| [(); 3].map(|_| rng.random_range(-0.05..0.05)))
+        .collect();
+    let q: [f64; 4] = [(); 4].map(|_| StandardNormal.sample(&mut rng));
+    let rotation = DQuat::from_xyzw(q[0], q[1], q[2], q[3]).normalize();
+    let t_m = DVec3::new(0.0, 0.0, 0.8);
+    let target_m = model_points_m
+        .iter()
+        .map(|m| {
+            let p = rotation * DVec3::from(m.map(f64::from)) + t_m;
+            p.as_vec3().to_array()
+        })
+        .collect();
+    PoseSample {
+        image,
+        image_hw: [sh, sw],
+        network_choose,
+        crop: PixelBox::new(0, h as u32, 0, w as u32),
+        choose,
+        points_m,
+        model_points_m,
+        target_m,
+        translation_noise_m: [0.0; 3],
+        class: 0,
+        symmetric: false,
+        obj_id: 1,
+        source: SampleSource {
+            frame: format!("synthetic (seed {seed})"),
+            instance: 0,
+        },
+    }
+}
+
+/// Distinct samples per row, cycled: the cost does not depend on them, but the inputs vary.
+const SAMPLES_PER_ROW: u64 = 4;
+
+/// What [`default_device`] is called in the report.
+const DEFAULT_BACKEND: &str = if cfg!(feature = "flex") {
+    "flex"
+} else {
+    "default"
+};
+
+fn default_device() -> Device {
+    #[cfg(feature = "flex")]
+    {
+        Device::flex().autodiff()
+    }
+    #[cfg(not(feature = "flex"))]
+    {
+        Device::default().autodiff()
+    }
+}
+
+fn sync(device: &Device) -> Result<()> {
+    device
+        .sync()
+        .map_err(|e| TrainError::Invalid(format!("bench: the device failed to finish: {e:?}")))
+}
+
+fn ms_since(start: Instant) -> f64 {
+    start.elapsed().as_secs_f64() * 1e3
+}
+
+/// The median of a non-empty list (the upper one of the middle two).
+fn median(values: &[f64]) -> f64 {
+    let mut v = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Runs every (size, variant, points) row.
+pub fn run_train_bench(config: &TrainBenchConfig) -> Result<TrainBenchReport> {
+    if config.repeats == 0 || config.accumulation == 0 || config.model_points == 0 {
+        return Err(TrainError::Invalid(
+            "bench: repeats, accumulation and model_points: expected at least 1".into(),
+        ));
+    }
+    let backend = match (&config.backend, &config.device) {
+        (Some(name), _) => name.clone(),
+        (None, Some(device)) => format!("{device:?}"),
+        (None, None) => DEFAULT_BACKEND.to_string(),
+    };
+    let device = config.device.clone().unwrap_or_else(default_device);
+    let threads = rayon::current_num_threads();
+    let mut rows = Vec::new();
+    for &size in &config.sizes {
+        for &n in &config.points {
+            for &variant in &config.variants {
+                let training = bench_training_config(size, variant, n, config);
+                let samples: Vec<PoseSample> = (0..SAMPLES_PER_ROW)
+                    .map(|i| {
+                        let seed = crate::data::seeds::derive_seed(config.seed, &[0xbe, i]);
+                        synthetic_sample(
+                            &training.estimator,
+                            config.crop_hw,
+                            config.model_points,
+                            seed,
+                        )
+                    })
+                    .collect();
+                let t = time_trainer(&training, &samples, config, device.clone())?;
+                let split = match config.split {
+                    true => Some(time_split(&training, &samples, config, &device)?),
+                    false => None,
+                };
+                let ms_per_sample = t.sample_ms + t.adam_step_ms / config.accumulation as f64;
+                rows.push(TrainBenchRow {
+                    config: size,
+                    pam: variant,
+                    points: n,
+                    crop: config.crop_hw,
+                    network_hw: samples[0].image_hw,
+                    ms_per_sample,
+                    samples_per_second: 1e3 / ms_per_sample,
+                    sample_ms: t.sample_ms,
+                    sample_ms_min: t.sample_ms_min,
+                    sample_ms_max: t.sample_ms_max,
+                    adam_step_ms: t.adam_step_ms,
+                    accumulation: config.accumulation,
+                    timed_samples: t.timed_samples,
+                    params: t.params,
+                    threads,
+                    backend: backend.clone(),
+                    split,
+                });
+            }
+        }
+    }
+    Ok(TrainBenchReport {
+        ms_per_sample: rows.first().map_or(0.0, |r| r.ms_per_sample),
+        backend,
+        threads,
+        rows,
+    })
+}
+
+/// What [`time_trainer`] measured, milliseconds.
+struct TrainerTimes {
+    sample_ms: f64,
+    sample_ms_min: f64,
+    sample_ms_max: f64,
+    adam_step_ms: f64,
+    timed_samples: usize,
+    params: usize,
+}
+
+/// The trainer's figure. The trainer steps inside the sample that completes an accumulation
+/// cycle, so those samples are timed apart and the step's cost is their excess.
+fn time_trainer(
+    training: &PoseTrainingConfig,
+    samples: &[PoseSample],
+    config: &TrainBenchConfig,
+    device: Device,
+) -> Result<TrainerTimes> {
+    let acc = config.accumulation;
+    let mut trainer = PoseTrainer::new(training.clone(), device)?;
+    let params = trainable_params(&trainer.estimator());
+    let (mut plain, mut stepped) = (Vec::new(), Vec::new());
+    let mut i = 0;
+    while plain.len() < config.repeats || stepped.is_empty() {
+        let start = Instant::now();
+        std::hint::black_box(trainer.train_sample(&samples[i % samples.len()]));
+        sync(trainer.device())?;
+        let ms = ms_since(start);
+        if i >= config.warmup {
+            // A fresh trainer steps on samples acc, 2 acc, ... (1-based).
+            if (i + 1) % acc == 0 {
+                stepped.push(ms);
+            } else {
+                plain.push(ms);
+            }
+        }
+        i += 1;
+    }
+    let sample_ms = median(&plain);
+    Ok(TrainerTimes {
+        sample_ms,
+        sample_ms_min: plain.iter().copied().fold(f64::INFINITY, f64::min),
+        sample_ms_max: plain.iter().copied().fold(0.0, f64::max),
+        adam_step_ms: (median(&stepped) - sample_ms).max(0.0),
+        timed_samples: plain.len() + stepped.len(),
+        params,
+    })
+}
+
+/// The trainer's estimator step, copied with a clock between its parts (see the module doc).
+fn time_split(
+    training: &PoseTrainingConfig,
+    samples: &[PoseSample],
+    config: &TrainBenchConfig,
+    device: &Device,
+) -> Result<SplitTimes> {
+    let acc = config.accumulation;
+    device.seed(training.seed);
+    let mut estimator: PoseNet = training.estimator.init(device);
+    let mut optim = AdamConfig::new()
+        .with_epsilon(training.adam_epsilon as f32)
+        .init();
+    let mut grads_acc = GradientsAccumulator::<PoseNet>::new();
+    let [mut forward, mut loss, mut backward, mut step] = [(); 4].map(|_| Vec::new());
+    let mut pending = 0;
+    let mut i = 0;
+    while forward.len() < config.repeats || step.is_empty() {
+        let timed = i >= config.warmup;
+        let sample = &samples[i % samples.len()];
+        let start = Instant::now();
+        let t = sample.tensors(device);
+        let out = estimator.forward(t.image, t.points.clone(), t.choose, t.class);
+        sync(device)?;
+        let forward_ms = ms_since(start);
+        let start = Instant::now();
+        let l = estimator_loss(
+            &out,
+            t.points,
+            t.model_points,
+            t.target,
+            training.w,
+            sample.symmetric,
+        );
+        std::hint::black_box(l.loss.clone().into_scalar::<f32>());
+        std::hint::black_box(l.distance_m.into_scalar::<f32>());
+        let loss_ms = ms_since(start);
+        let start = Instant::now();
+        let grads = GradientsParams::from_grads(l.loss.backward(), &estimator);
+        grads_acc.accumulate(&estimator, grads);
+        sync(device)?;
+        let backward_ms = ms_since(start);
+        pending += 1;
+        if pending == acc {
+            let start = Instant::now();
+            estimator = optim.step(training.learning_rate, estimator, grads_acc.grads());
+            sync(device)?;
+            if timed {
+                step.push(ms_since(start));
+            }
+            pending = 0;
+        }
+        if timed {
+            forward.push(forward_ms);
+            loss.push(loss_ms);
+            backward.push(backward_ms);
+        }
+        i += 1;
+    }
+    let [forward_ms, loss_ms, backward_ms, adam_step_ms] =
+        [&forward, &loss, &backward, &step].map(|v| median(v));
+    Ok(SplitTimes {
+        forward_ms,
+        loss_ms,
+        backward_ms,
+        adam_step_ms,
+        total_ms: forward_ms + loss_ms + backward_ms + adam_step_ms / acc as f64,
+    })
+}
+
+impl TrainBenchReport {
+    /// PAM's ms per sample over the base's, for a size and point count measured both ways.
+    pub fn pam_ratio(&self, size: NetSize, points: usize) -> Option<f64> {
+        let find = |v: PamVariant| {
+            self.rows
+                .iter()
+                .find(|r| r.config == size && r.points == points && r.pam == v)
+                .map(|r| r.ms_per_sample)
+        };
+        Some(find(PamVariant::Pam)? / find(PamVariant::Base)?)
+    }
+
+    /// Markdown tables: the rows, the PAM/base ratios, and the splits where measured.
+    pub fn to_table(&self) -> String {
+        let Some(first) = self.rows.first() else {
+            return format!("backend {}: nothing measured\n", self.backend);
+        };
+        let mut s = format!(
+            "backend {}, {} threads; one estimator training sample (forward, ADD loss, \
+             backward) plus the Adam step / {}\n\n\
+             | config | PAM | points | crop (network input) | ms/sample | samples/s | sample \
+             (min-max) | Adam step | params |\n\
+             |---|---|---|---|---|---|---|---|---|\n",
+            self.backend, self.threads, first.accumulation
+        );
+        for r in &self.rows {
+            s += &format!(
+                "| {:?} | {:?} | {} | {}x{} ({}x{}) | {:.1} | {:.2} | {:.1} ({:.1}-{:.1}) | {:.1} \
+                 | {:.2} M |\n",
+                r.config,
+                r.pam,
+                r.points,
+                r.crop[0],
+                r.crop[1],
+                r.network_hw[0],
+                r.network_hw[1],
+                r.ms_per_sample,
+                r.samples_per_second,
+                r.sample_ms,
+                r.sample_ms_min,
+                r.sample_ms_max,
+                r.adam_step_ms,
+                r.params as f64 / 1e6
+            );
+        }
+        let mut ratios = String::new();
+        for r in self.rows.iter().filter(|r| r.pam == PamVariant::Base) {
+            if let Some(x) = self.pam_ratio(r.config, r.points) {
+                ratios += &format!("| {:?} | {} | {x:.3} |\n", r.config, r.points);
+            }
+        }
+        if !ratios.is_empty() {
+            s += "\n| config | points | PAM / base |\n|---|---|---|\n";
+            s += &ratios;
+        }
+        if self.rows.iter().any(|r| r.split.is_some()) {
+            s += "\nSplit (an instrumented copy of the trainer's step, medians in ms):\n\n\
+                  | config | PAM | points | forward | loss | backward | Adam step | sum |\n\
+                  |---|---|---|---|---|---|---|---|\n";
+            for r in &self.rows {
+                if let Some(p) = &r.split {
+                    s += &format!(
+                        "| {:?} | {:?} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |\n",
+                        r.config,
+                        r.pam,
+                        r.points,
+                        p.forward_ms,
+                        p.loss_ms,
+                        p.backward_ms,
+                        p.adam_step_ms,
+                        p.total_ms
+                    );
+                }
+            }
+        }
+        s
+    }
+}

@@ -35,6 +35,9 @@ Examples:
   pam-train ablation --data datasets/demo/train_pbr --val datasets/demo/test --preset quick \
             --out runs/ablation
 
+  # training samples/s of the base network and PAM, full-size and CPU-sized, on 2 threads
+  RAYON_NUM_THREADS=2 pam-train bench --config full,cpu --points 500 --repeats 10
+
   # print a preset's full config (edit it and pass it back with --config)
   pam-train presets --preset quick --objects 3";
 
@@ -59,6 +62,8 @@ enum Command {
     Ablation(Box<cli::ablation::AblationArgs>),
     /// Print a preset's training config as JSON.
     Presets(cli::presets::PresetsArgs),
+    /// Training samples per second, base and PAM, on synthetic samples.
+    Bench(cli::bench::BenchArgs),
 }
 
 fn main() -> ExitCode {
@@ -77,6 +82,7 @@ fn main() -> ExitCode {
         Command::Seg(args) => cli::seg::run(*args),
         Command::Ablation(args) => cli::ablation::run(*args),
         Command::Presets(args) => cli::presets::run(args),
+        Command::Bench(args) => cli::bench::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

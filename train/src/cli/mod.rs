@@ -1,6 +1,7 @@
 //! The subcommands of `pam-train`.
 
 pub mod ablation;
+pub mod bench;
 pub mod pose;
 pub mod presets;
 pub mod quickstart;

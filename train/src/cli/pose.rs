@@ -182,7 +182,7 @@ pub fn prepare(args: &PoseArgs) -> Result<Prepared> {
         }
         saved
     } else {
-        config_for(&args, objects.len())?
+        config_for(args, objects.len())?
     };
     let table = Arc::new(ObjectTable::from_catalogue(
         &catalogue,

@@ -8,7 +8,7 @@ mod cli;
 
 const EXAMPLES: &str = "\
 Examples:
-  # everything on built-in defaults: render, train, estimate, evaluate, draw (~10 min)
+  # everything on built-in defaults: render, train, estimate, evaluate, draw (~12-15 min)
   pam-train quickstart --out quickstart
 
   # render a dataset of the built-in objects, then train the CPU-sized network on it (~1 h)
@@ -51,7 +51,7 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
-    /// Render, train, estimate, evaluate and draw on built-in defaults (about 10 minutes on a
+    /// Render, train, estimate, evaluate and draw on built-in defaults (12-15 minutes on a
     /// 2-core CPU): the whole path in one command.
     Quickstart(cli::quickstart::QuickstartArgs),
     /// Train the estimator (and the refiner, once its margin is reached) on BOP splits.

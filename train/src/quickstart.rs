@@ -24,8 +24,8 @@ use crate::data::{BopSource, Loader, LoaderOptions, ObjectTable, Pastes};
 use crate::error::{Result, TrainError};
 use crate::pose::{PoseRunData, PoseRunSummary, PoseTrainingConfig, run_pose_training};
 
-/// How big the quickstart is. The defaults take about 10 minutes on a 2-core CPU (release
-/// build).
+/// How big the quickstart is. The defaults took 14.5 minutes (11.6 CPU-minutes) on a busy
+/// 2-core VM, release build.
 #[derive(Debug, Clone)]
 pub struct Quickstart {
     pub out: PathBuf,

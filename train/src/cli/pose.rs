@@ -1,29 +1,101 @@
-//! `pam-train pose`: trains the estimator (and the refiner) on a BOP split, validating on
-//! another, into a run folder whose `best/` is a pam-infer weights folder.
+//! `pam-train pose`: trains the estimator (and the refiner) on a BOP split, a real dataset in
+//! its own layout (YCB-Video, Linemod_preprocessed) or frames rendered while training,
+//! validating after every epoch, into a run folder whose `best/` is a pam-infer weights folder.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use pam_infer::model::{PamConfig, PamPaths};
-use pam_train::data::{BopSource, FrameSource, Loader, LoaderOptions, ObjectTable, Pastes};
+use pam_render::models::{RunModels, load_run_models};
+use pam_train::data::seeds::derive_seed;
+use pam_train::data::{
+    BopSource, FrameSource, LinemodFrames, LinemodSource, Loader, LoaderOptions, ObjectTable,
+    OnlineOptions, OnlineRenderSource, Pastes, YcbvFrames, YcbvSource,
+};
 use pam_train::pose::{PRESETS, PoseRunData, PoseTrainingConfig, run_pose_training};
 use pam_train::{Result, TrainError};
 use scenes::Catalogue;
 use scenes::catalogue::CatalogueOptions;
+use scenes::preset::Preset;
+use scenes::real::{MaskSource, PoseFrame, YcbVideo};
+
+/// What a data path holds.
+#[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DataFormat {
+    /// A BOP split folder (e.g. DATASET/train_pbr) holding scene folders.
+    Bop,
+    /// A YCB-Video root in its own layout (data/, data_syn/, image_sets/, models/).
+    Ycbv,
+    /// DenseFusion's Linemod_preprocessed root (data/NN/, segnet_results/).
+    Linemod,
+    /// No files: frames rendered while training, from --render-preset.
+    Online,
+}
+
+impl DataFormat {
+    /// The name on the command line.
+    fn name(self) -> &'static str {
+        match self {
+            DataFormat::Bop => "bop",
+            DataFormat::Ycbv => "ycbv",
+            DataFormat::Linemod => "linemod",
+            DataFormat::Online => "online",
+        }
+    }
+}
 
 #[derive(clap::Args, Debug)]
 pub struct PoseArgs {
-    /// The training split: a BOP split folder (e.g. DATASET/train_pbr) holding scene folders.
+    /// What --data holds: bop, ycbv, linemod, or online (no --data: frames are rendered
+    /// while training).
+    #[arg(long, value_enum, default_value_t = DataFormat::Bop)]
+    pub format: DataFormat,
+    /// The training data in --format: a BOP split folder, a YCB-Video root or a
+    /// Linemod_preprocessed root.
     #[arg(long)]
-    pub data: PathBuf,
-    /// The validation split (BOP), scored after every epoch.
+    pub data: Option<PathBuf>,
+    /// The validation data, scored after every epoch, in --val-format. Without it, a run
+    /// with --format online validates on --val-frames online frames of another seed.
     #[arg(long)]
-    pub val: PathBuf,
+    pub val: Option<PathBuf>,
+    /// What --val holds. Default: bop when training online, otherwise --format.
+    #[arg(long, value_enum)]
+    pub val_format: Option<DataFormat>,
+    /// ycbv: the training frames' image set (image_sets/NAME.txt); linemod: the list of each
+    /// object folder (data/NN/NAME.txt); `all` for every frame.
+    #[arg(long, default_value = "train")]
+    pub train_list: String,
+    /// The validation frames, as --train-list. Default: keyframe (ycbv), test (linemod).
+    #[arg(long)]
+    pub val_list: Option<String>,
+    /// linemod: validate with SegNet's masks (segnet_results/) instead of the ground truth,
+    /// as DenseFusion's evaluation does.
+    #[arg(long)]
+    pub val_segnet: bool,
+    /// online: frames of the training set, each rendered when it is sampled (indexing them
+    /// composes every scene once at the start: frames / views_per_scene compositions).
+    #[arg(long, default_value_t = 10_000)]
+    pub frames: usize,
+    /// online: frames of the online validation set.
+    #[arg(long, default_value_t = 200)]
+    pub val_frames: usize,
+    /// online: the scene preset, builtin, ycbv, lm or a TOML file; sets other than the
+    /// built-in objects need their models with --models.
+    #[arg(long, default_value = "builtin")]
+    pub render_preset: String,
+    /// online: image size relative to the preset's camera (0.5: 320x240 for 640x480).
+    #[arg(long, default_value_t = 1.0)]
+    pub render_scale: f64,
+    /// online: the render seed. Default: the training config's seed.
+    #[arg(long)]
+    pub render_seed: Option<u64>,
     /// The run folder (config.json, metrics.jsonl, checkpoints/, best/, last/).
     #[arg(long)]
     pub out: PathBuf,
-    /// The models folder (models_info.json + obj_XXXXXX.ply, mm). Default: the models/
-    /// folder beside the training split (pam-render writes one).
+    /// The models folder (models_info.json + obj_XXXXXX.ply, mm, or YCB <name>/textured.obj
+    /// folders). Default: bop, the models/ folder beside the training split (pam-render
+    /// writes one); ycbv, the root's models/. Required for linemod (the BOP lm models); for
+    /// online, the preset's models.
     #[arg(long)]
     pub models: Option<PathBuf>,
     /// The objects to train, BOP ids, in class order. Default: every object of the models.
@@ -97,6 +169,188 @@ pub fn load_models(split: &Path, models: Option<&Path>) -> Result<(Catalogue, Pa
     Ok((Catalogue::load(&dir, &options)?, dir))
 }
 
+/// The catalogue trained on, and what the sources need to be opened.
+enum Models {
+    /// Model files: --models or the folder the format implies.
+    Files { catalogue: Catalogue, dir: PathBuf },
+    /// The render preset's models (its catalogue of targets, and the distractors).
+    Online {
+        preset: Box<Preset>,
+        models: Box<RunModels>,
+    },
+}
+
+impl Models {
+    fn catalogue(&self) -> &Catalogue {
+        match self {
+            Models::Files { catalogue, .. } => catalogue,
+            Models::Online { models, .. } => &models.targets,
+        }
+    }
+}
+
+/// `--data`, which every format but online needs.
+fn data_path(args: &PoseArgs) -> Result<&Path> {
+    args.data.as_deref().ok_or_else(|| {
+        TrainError::Invalid(format!(
+            "--data: required with --format {} (only --format online trains without files)",
+            args.format.name()
+        ))
+    })
+}
+
+/// The models of --format: BOP models beside the split or --models, the YCB-Video root's
+/// models/ or --models, --models for linemod, the render preset's for online.
+fn open_models(args: &PoseArgs) -> Result<Models> {
+    let files = |dir: &Path| -> Result<Models> {
+        let (catalogue, dir) = load_models(dir, Some(dir))?;
+        Ok(Models::Files { catalogue, dir })
+    };
+    match args.format {
+        DataFormat::Bop => {
+            let (catalogue, dir) = load_models(data_path(args)?, args.models.as_deref())?;
+            Ok(Models::Files { catalogue, dir })
+        }
+        DataFormat::Ycbv => match &args.models {
+            Some(dir) => files(dir),
+            None => files(&data_path(args)?.join("models")),
+        },
+        DataFormat::Linemod => match &args.models {
+            Some(dir) => files(dir),
+            None => Err(TrainError::Invalid(
+                "--format linemod: pass --models (the BOP lm models: LineMod object numbers \
+                 are their ids)"
+                    .into(),
+            )),
+        },
+        DataFormat::Online => {
+            let preset = Preset::resolve(&args.render_preset)?;
+            let models = load_run_models(&preset, args.models.as_deref())?;
+            Ok(Models::Online {
+                preset: Box::new(preset),
+                models: Box::new(models),
+            })
+        }
+    }
+}
+
+/// The training and validation sources, and the inputs the run records.
+struct Sources {
+    train: Arc<dyn FrameSource>,
+    val: Arc<dyn FrameSource>,
+    inputs: Vec<String>,
+}
+
+/// Tag of the online validation set's seed, apart from the training set's.
+const ONLINE_VAL_TAG: u64 = 0x5641_4c53; // "VALS"
+
+fn open_sources(
+    args: &PoseArgs,
+    models: Models,
+    catalogue: &Catalogue,
+    seed: u64,
+) -> Result<Sources> {
+    let val_format = match (args.val_format, args.format, &args.val) {
+        (Some(f), _, _) => f,
+        (None, DataFormat::Online, Some(_)) => DataFormat::Bop,
+        (None, f, _) => f,
+    };
+    // YCB-Video's offsets are computed once for both splits.
+    let mut ycbv_frame: Option<PoseFrame> = None;
+    let mut open_files = |format: DataFormat, path: &Path, list: &str, val: bool| {
+        let source: Arc<dyn FrameSource> = match format {
+            DataFormat::Bop => Arc::new(BopSource::open(path)?),
+            DataFormat::Ycbv => {
+                let dataset = YcbVideo::open(path)?;
+                let frame = match &ycbv_frame {
+                    Some(f) => f.clone(),
+                    None => {
+                        eprintln!(
+                            "aligning YCB-Video's points.xyz with the {} catalogue meshes",
+                            catalogue.len()
+                        );
+                        let f = PoseFrame::Mesh(YcbvSource::mesh_offsets(&dataset, catalogue)?);
+                        ycbv_frame = Some(f.clone());
+                        f
+                    }
+                };
+                Arc::new(YcbvSource::new(
+                    dataset.with_pose_frame(frame),
+                    &YcbvFrames::parse(list),
+                )?)
+            }
+            DataFormat::Linemod => {
+                let mask = if val && args.val_segnet {
+                    MaskSource::SegNet
+                } else {
+                    MaskSource::GroundTruth
+                };
+                Arc::new(LinemodSource::open(
+                    path,
+                    &args.objects,
+                    &LinemodFrames::parse(list),
+                    mask,
+                )?)
+            }
+            DataFormat::Online => unreachable!("online sources have no files"),
+        };
+        Ok::<_, TrainError>(source)
+    };
+    let val_list = |format: DataFormat| {
+        args.val_list.clone().unwrap_or_else(|| {
+            match format {
+                DataFormat::Ycbv => "keyframe",
+                _ => "test",
+            }
+            .to_string()
+        })
+    };
+    let (train, online, mut inputs) = match models {
+        Models::Files { dir, .. } => {
+            let data = data_path(args)?;
+            let train = open_files(args.format, data, &args.train_list, false)?;
+            let inputs = vec![data.display().to_string(), dir.display().to_string()];
+            (train, None, inputs)
+        }
+        Models::Online { preset, models } => {
+            let options = OnlineOptions {
+                seed: args.render_seed.unwrap_or(seed),
+                frames: args.frames,
+                scale: args.render_scale,
+                ..OnlineOptions::default()
+            };
+            let source = Arc::new(OnlineRenderSource::from_run_models(
+                &preset, *models, options,
+            )?);
+            let mut inputs = vec![source.name().to_string()];
+            inputs.extend(args.models.iter().map(|d| d.display().to_string()));
+            (source.clone() as Arc<dyn FrameSource>, Some(source), inputs)
+        }
+    };
+    let val: Arc<dyn FrameSource> = match (val_format, &args.val) {
+        (DataFormat::Online, _) => {
+            let Some(online) = &online else {
+                return Err(TrainError::Invalid(
+                    "--val-format online: only with --format online (the validation frames \
+                     are rendered from the training preset)"
+                        .into(),
+                ));
+            };
+            let val_seed = derive_seed(online.options().seed, &[ONLINE_VAL_TAG]);
+            Arc::new(online.reseeded(val_seed, args.val_frames))
+        }
+        (format, Some(path)) => open_files(format, path, &val_list(format), true)?,
+        (format, None) => {
+            return Err(TrainError::Invalid(format!(
+                "--val: required with --val-format {} (only online validation needs no files)",
+                format.name()
+            )));
+        }
+    };
+    inputs.insert(1, val.name().to_string());
+    Ok(Sources { train, val, inputs })
+}
+
 fn config_for(args: &PoseArgs, num_objects: usize) -> Result<PoseTrainingConfig> {
     let mut config = match &args.config {
         Some(path) => scenes::io::read_json(path)?,
@@ -146,7 +400,8 @@ fn config_for(args: &PoseArgs, num_objects: usize) -> Result<PoseTrainingConfig>
 }
 
 pub fn run(args: PoseArgs) -> Result<()> {
-    let (catalogue, models_dir) = load_models(&args.data, args.models.as_deref())?;
+    let models = open_models(&args)?;
+    let catalogue = models.catalogue().clone();
     let objects: Vec<u32> = if args.objects.is_empty() {
         catalogue.ids()
     } else {
@@ -164,8 +419,8 @@ pub fn run(args: PoseArgs) -> Result<()> {
         ObjectTable::DEFAULT_POOL_SIZE,
         config.seed,
     )?);
-    let train_source: Arc<dyn FrameSource> = Arc::new(BopSource::open(&args.data)?);
-    let val_source: Arc<dyn FrameSource> = Arc::new(BopSource::open(&args.val)?);
+    let sources = open_sources(&args, models, &catalogue, config.seed)?;
+    let (train_source, val_source) = (sources.train, sources.val);
     let pastes = Pastes {
         backgrounds: None,
         occluders: config
@@ -198,7 +453,7 @@ pub fn run(args: PoseArgs) -> Result<()> {
     if train.is_empty() {
         return Err(TrainError::Invalid(format!(
             "{}: no training instance of the objects {objects:?}",
-            args.data.display()
+            train_source.name()
         )));
     }
     let device = pam_infer::backend::device(args.device.as_deref())?.autodiff();
@@ -215,11 +470,7 @@ pub fn run(args: PoseArgs) -> Result<()> {
         val: &val,
         objects: &table,
         catalogue: &catalogue,
-        inputs: vec![
-            args.data.display().to_string(),
-            args.val.display().to_string(),
-            models_dir.display().to_string(),
-        ],
+        inputs: sources.inputs,
     };
     let progress = std::io::IsTerminal::is_terminal(&std::io::stderr());
     let summary = run_pose_training(config, &data, &args.out, args.resume, device, progress)?;

@@ -23,6 +23,13 @@ Examples:
   pam-train pose --data lm/train --val lm/test --models lm/models --preset linemod \\
             --device wgpu --out runs/lm
 
+  # no dataset on disk: frames rendered on the fly by background threads
+  pam-train pose --format online --frames 20000 --preset quick --out runs/online
+
+  # real data: YCB-Video's native layout (poses moved into the YCB meshes' frame)
+  pam-train pose --format ycbv --data YCB_Video_Dataset --val YCB_Video_Dataset \
+            --models ycbv/models --preset ycb --out runs/ycbv
+
   # the same network without attention modules (the paper's base), for comparison
   pam-train pose --data datasets/demo/train_pbr --val datasets/demo/test --preset quick \\
             --no-pam --out runs/demo-base

@@ -306,16 +306,20 @@ def select_object(x, obj, k):
 
 
 class PoseNet(nn.Module):
-    def __init__(self, cfg, num_objects):
+    """pam = True: Layout A (PoseNetConfig::new / ::cpu); False: DenseFusion's PoseNet
+    (PoseNetConfig::densefusion), no attention."""
+
+    def __init__(self, cfg, num_objects, pam=True):
         super().__init__()
         self.k = num_objects
         self.cnn = PSPNet(cfg)
-        self.feat = PoseNetFeat(cfg["fusion"], cfg["embedding"], False, FUSION_PAM_CONV5)
+        self.feat = PoseNetFeat(cfg["fusion"], cfg["embedding"], False, pam and FUSION_PAM_CONV5)
         c1, c2, _, c6 = cfg["fusion"]
         c_in = 2 * c1 + 2 * c2 + c6
-        self.head_r = Head(c_in, cfg["head"], 4 * num_objects, HEAD_PAMS)
-        self.head_t = Head(c_in, cfg["head"], 3 * num_objects, HEAD_PAMS)
-        self.head_c = Head(c_in, cfg["head"], 1 * num_objects, HEAD_PAMS)
+        head_pams = HEAD_PAMS if pam else (False,) * len(HEAD_PAMS)
+        self.head_r = Head(c_in, cfg["head"], 4 * num_objects, head_pams)
+        self.head_t = Head(c_in, cfg["head"], 3 * num_objects, head_pams)
+        self.head_c = Head(c_in, cfg["head"], 1 * num_objects, head_pams)
 
     def forward(self, img, x, choose, obj):
         out_img = self.cnn(img)

@@ -37,6 +37,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
+# No __pycache__ left in infer/bench, which git does not ignore.
+sys.dont_write_bytecode = True
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "infer" / "bench"))
 import torch_peer as peer  # noqa: E402  (the shared network definitions)
 

@@ -28,6 +28,14 @@ pub struct SampleStats {
     pub distance_m: f64,
 }
 
+/// What [`PoseTrainer::frozen_estimate`] gives the refiner steps (no autodiff).
+struct FrozenEstimate {
+    loss: crate::loss::EstimatorLoss,
+    embedding: Tensor<3>,
+    class: Tensor<1, Int>,
+    model_points: Tensor<3>,
+}
+
 /// The networks, the optimiser and the schedule of one run.
 pub struct PoseTrainer {
     config: PoseTrainingConfig,
@@ -142,22 +150,12 @@ impl PoseTrainer {
     }
 
     fn refiner_sample(&mut self, sample: &PoseSample) -> SampleStats {
-        // The frozen estimator runs without autodiff and in eval mode (no dropout).
-        let estimator = self.estimator.valid();
-        let t = sample.tensors(&self.device.clone().inner());
-        let out = estimator.forward(t.image, t.points.clone(), t.choose, t.class.clone());
-        let l = estimator_loss(
-            &out,
-            t.points,
-            t.model_points.clone(),
-            t.target,
-            self.schedule.w,
-            sample.symmetric,
-        );
+        let e = self.frozen_estimate(sample);
         let ad = |x: Tensor<3>| x.autodiff();
-        let emb = ad(out.embedding);
-        let class = t.class.autodiff();
-        let model_points = ad(t.model_points);
+        let emb = ad(e.embedding);
+        let class = e.class.autodiff();
+        let model_points = ad(e.model_points);
+        let l = e.loss;
         let (mut points, mut target) = (ad(l.new_points), ad(l.new_target));
         let mut last = SampleStats {
             loss: 0.0,
@@ -212,13 +210,15 @@ impl PoseTrainer {
         self.pending = 0;
     }
 
-    /// The distance (metres) of one validation sample: the estimator's most confident
-    /// hypothesis, refined `refine_iterations` times once the refiner trains. No autodiff.
-    pub fn validate_sample(&self, sample: &PoseSample) -> f64 {
-        let estimator = self.estimator.valid();
+    /// The estimator without autodiff and in eval mode (no dropout) on one sample, with its
+    /// loss: the refiner's input while it trains, and every validation.
+    fn frozen_estimate(&self, sample: &PoseSample) -> FrozenEstimate {
         let t = sample.tensors(&self.device.clone().inner());
-        let out = estimator.forward(t.image, t.points.clone(), t.choose, t.class.clone());
-        let l = estimator_loss(
+        let out =
+            self.estimator
+                .valid()
+                .forward(t.image, t.points.clone(), t.choose, t.class.clone());
+        let loss = estimator_loss(
             &out,
             t.points,
             t.model_points.clone(),
@@ -226,6 +226,19 @@ impl PoseTrainer {
             self.schedule.w,
             sample.symmetric,
         );
+        FrozenEstimate {
+            loss,
+            embedding: out.embedding,
+            class: t.class,
+            model_points: t.model_points,
+        }
+    }
+
+    /// The distance (metres) of one validation sample: the estimator's most confident
+    /// hypothesis, refined `refine_iterations` times once the refiner trains. No autodiff.
+    pub fn validate_sample(&self, sample: &PoseSample) -> f64 {
+        let e = self.frozen_estimate(sample);
+        let l = e.loss;
         if self.schedule.phase == Phase::Estimator {
             return scalar(l.distance_m);
         }
@@ -233,11 +246,11 @@ impl PoseTrainer {
         let (mut points, mut target) = (l.new_points, l.new_target);
         let mut distance = scalar(l.distance_m);
         for _ in 0..self.config.refine_iterations {
-            let (q, tr) = refiner.forward(points.clone(), out.embedding.clone(), t.class.clone());
+            let (q, tr) = refiner.forward(points.clone(), e.embedding.clone(), e.class.clone());
             let r = refiner_loss(
                 q,
                 tr,
-                t.model_points.clone(),
+                e.model_points.clone(),
                 target,
                 points,
                 sample.symmetric,

@@ -30,6 +30,7 @@ pub struct CheckpointState {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct EpochMetrics {
     pub epoch: usize,
+    /// The network this epoch trained (and validated with).
     pub phase: Phase,
     pub train_loss: f64,
     /// Mean distance of the most confident hypothesis on the training samples, metres.
@@ -149,6 +150,8 @@ pub fn run_pose_training(
     for epoch in start..=config.epochs {
         let t0 = Instant::now();
         trainer.seed_epoch(epoch);
+        // The phase this epoch trains and validates in; `observe` may move to the next.
+        let phase = trainer.schedule().phase;
         let per_epoch = data.train.len() * config.repeat_epoch;
         let n = config
             .max_samples_per_epoch
@@ -196,7 +199,7 @@ pub fn run_pose_training(
         let schedule = trainer.schedule().clone();
         let metrics = EpochMetrics {
             epoch,
-            phase: schedule.phase,
+            phase,
             train_loss: loss_sum / done.max(1) as f64,
             train_distance_m: dist_sum / done.max(1) as f64,
             val_distance_m,

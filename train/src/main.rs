@@ -45,6 +45,13 @@ Examples:
   # training samples/s of the base network and PAM, full-size and CPU-sized, on 2 threads
   RAYON_NUM_THREADS=2 pam-train bench --config full,cpu --points 500 --repeats 10
 
+  # real YCB-Video frames as a BOP split (poses in the meshes' frame), then scored with
+  # a model trained on rendered frames (sim-to-real)
+  pam-train export --format ycbv --data YCB_Video_Dataset --list keyframe \
+            --models ycbv_meshes --out real_bop
+  pam-infer run --weights runs/ycbv/best --dataset real_bop/test --out real.csv
+  pam-infer eval --results real.csv --dataset real_bop/test
+
   # print a preset's full config (edit it and pass it back with --config)
   pam-train presets --preset quick --objects 3";
 
@@ -67,6 +74,8 @@ enum Command {
     Seg(Box<cli::seg::SegArgs>),
     /// The paper's ablation: base, CAP, GAP, CAP + GAP at r = 16 and r = 4 ... 64, one table.
     Ablation(Box<cli::ablation::AblationArgs>),
+    /// Rewrite a YCB-Video or Linemod_preprocessed dataset as a BOP split with its models.
+    Export(Box<cli::export::ExportArgs>),
     /// Print a preset's training config as JSON.
     Presets(cli::presets::PresetsArgs),
     /// Training samples per second, base and PAM, on synthetic samples.
@@ -88,6 +97,7 @@ fn main() -> ExitCode {
         Command::Pose(args) => cli::pose::run(*args),
         Command::Seg(args) => cli::seg::run(*args),
         Command::Ablation(args) => cli::ablation::run(*args),
+        Command::Export(args) => cli::export::run(*args),
         Command::Presets(args) => cli::presets::run(args),
         Command::Bench(args) => cli::bench::run(args),
     };

@@ -2,6 +2,7 @@
 
 pub mod ablation;
 pub mod bench;
+pub mod export;
 pub mod pose;
 pub mod presets;
 pub mod quickstart;

@@ -34,7 +34,7 @@ pub enum DataFormat {
 
 impl DataFormat {
     /// The name on the command line.
-    fn name(self) -> &'static str {
+    pub fn name(self) -> &'static str {
         match self {
             DataFormat::Bop => "bop",
             DataFormat::Ycbv => "ycbv",
@@ -244,6 +244,60 @@ struct Sources {
 /// Tag of the online validation set's seed, apart from the training set's.
 const ONLINE_VAL_TAG: u64 = 0x5641_4c53; // "VALS"
 
+/// A dataset on disk in one of the file formats (not online).
+pub struct FileSource<'a> {
+    pub format: DataFormat,
+    pub path: &'a Path,
+    /// The frame list: YCB-Video's image_sets name or Linemod's train/test.
+    pub list: &'a str,
+    /// Linemod objects to read (YCB-Video and BOP frames carry their own).
+    pub objects: &'a [u32],
+    /// Linemod's masks: ground truth or SegNet's.
+    pub mask: MaskSource,
+}
+
+/// Opens a dataset on disk. YCB-Video's poses are moved into the catalogue meshes' frame;
+/// the offsets are found once and kept in `ycbv_frame` for the next YCB-Video source.
+pub fn open_file_source(
+    s: &FileSource,
+    catalogue: &Catalogue,
+    ycbv_frame: &mut Option<PoseFrame>,
+) -> Result<Arc<dyn FrameSource>> {
+    Ok(match s.format {
+        DataFormat::Bop => Arc::new(BopSource::open(s.path)?),
+        DataFormat::Ycbv => {
+            let dataset = YcbVideo::open(s.path)?;
+            let frame = match ycbv_frame {
+                Some(f) => f.clone(),
+                None => {
+                    eprintln!(
+                        "aligning YCB-Video's points.xyz with the {} catalogue meshes",
+                        catalogue.len()
+                    );
+                    let f = PoseFrame::Mesh(YcbvSource::mesh_offsets(&dataset, catalogue)?);
+                    *ycbv_frame = Some(f.clone());
+                    f
+                }
+            };
+            Arc::new(YcbvSource::new(
+                dataset.with_pose_frame(frame),
+                &YcbvFrames::parse(s.list),
+            )?)
+        }
+        DataFormat::Linemod => Arc::new(LinemodSource::open(
+            s.path,
+            s.objects,
+            &LinemodFrames::parse(s.list),
+            s.mask,
+        )?),
+        DataFormat::Online => {
+            return Err(TrainError::Invalid(
+                "--format online: frames rendered while training have no files to open".into(),
+            ));
+        }
+    })
+}
+
 fn open_sources(
     args: &PoseArgs,
     models: Models,
@@ -258,43 +312,19 @@ fn open_sources(
     // YCB-Video's offsets are computed once for both splits.
     let mut ycbv_frame: Option<PoseFrame> = None;
     let mut open_files = |format: DataFormat, path: &Path, list: &str, val: bool| {
-        let source: Arc<dyn FrameSource> = match format {
-            DataFormat::Bop => Arc::new(BopSource::open(path)?),
-            DataFormat::Ycbv => {
-                let dataset = YcbVideo::open(path)?;
-                let frame = match &ycbv_frame {
-                    Some(f) => f.clone(),
-                    None => {
-                        eprintln!(
-                            "aligning YCB-Video's points.xyz with the {} catalogue meshes",
-                            catalogue.len()
-                        );
-                        let f = PoseFrame::Mesh(YcbvSource::mesh_offsets(&dataset, catalogue)?);
-                        ycbv_frame = Some(f.clone());
-                        f
-                    }
-                };
-                Arc::new(YcbvSource::new(
-                    dataset.with_pose_frame(frame),
-                    &YcbvFrames::parse(list),
-                )?)
-            }
-            DataFormat::Linemod => {
-                let mask = if val && args.val_segnet {
-                    MaskSource::SegNet
-                } else {
-                    MaskSource::GroundTruth
-                };
-                Arc::new(LinemodSource::open(
-                    path,
-                    &args.objects,
-                    &LinemodFrames::parse(list),
-                    mask,
-                )?)
-            }
-            DataFormat::Online => unreachable!("online sources have no files"),
+        let mask = if val && args.val_segnet {
+            MaskSource::SegNet
+        } else {
+            MaskSource::GroundTruth
         };
-        Ok::<_, TrainError>(source)
+        let opened = FileSource {
+            format,
+            path,
+            list,
+            objects: &args.objects,
+            mask,
+        };
+        open_file_source(&opened, catalogue, &mut ycbv_frame)
     };
     let val_list = |format: DataFormat| {
         args.val_list.clone().unwrap_or_else(|| {

@@ -94,8 +94,10 @@ impl PoseTrainingConfig {
                         .with_refine_model_points(Some(2600)),
                 )
             }
-            // A CPU run of about an hour: infer's CPU-sized network, a faster learning rate
-            // and no refiner (its margins are not reached in that time).
+            // A CPU run of about an hour (16,000 samples at ~4.5 samples/s): infer's CPU-sized
+            // network, a faster learning rate, an Adam step every 2 samples (better than every
+            // 8 at this budget: 114 against 120 mm after 1,600 samples, docs/train.md) and no
+            // refiner (its margins are not reached in that time).
             "quick" => {
                 let estimator = PoseNetConfig::cpu(500, num_objects);
                 let refiner = estimator.matching_refiner();
@@ -117,9 +119,11 @@ impl PoseTrainingConfig {
                         },
                     )
                     .with_learning_rate(3e-4)
-                    .with_epochs(6)
+                    .with_accumulation(2)
+                    .with_epochs(8)
+                    .with_max_samples_per_epoch(Some(2000))
                     .with_train_refiner(false)
-                    .with_max_val_samples(Some(300)),
+                    .with_max_val_samples(Some(200)),
                 )
             }
             _ => None,

@@ -4,7 +4,7 @@
 use std::path::Path;
 use std::time::Instant;
 
-use indicatif::{ProgressBar, ProgressStyle};
+use crate::progress::bar;
 use pam_infer::weights::Weights;
 use pam_infer::weights::card::{CardObject, ModelCard, Provenance};
 use serde::{Deserialize, Serialize};
@@ -90,21 +90,6 @@ pub struct PoseRunData<'a> {
     pub catalogue: &'a scenes::Catalogue,
     /// The dataset folders, recorded in the card's provenance.
     pub inputs: Vec<String>,
-}
-
-fn bar(len: u64, show: bool, what: &str) -> ProgressBar {
-    let bar = if show {
-        ProgressBar::new(len)
-    } else {
-        ProgressBar::hidden()
-    };
-    bar.set_style(
-        ProgressStyle::with_template(&format!(
-            "{what} {{bar:30}} {{pos}}/{{len}} {{msg}} [{{elapsed_precise}} < {{eta}}]"
-        ))
-        .expect("a valid template"),
-    );
-    bar
 }
 
 /// Trains from `config` into `out`, or continues the run there when `resume` (with the run's

@@ -3,6 +3,7 @@
 //! One code path for every burn backend. Point features are channels-first `[B, C, N]` as in
 //! DenseFusion; distances are in metres.
 
+pub mod classify;
 pub mod fusion;
 pub mod layers;
 pub mod pam;

@@ -10,6 +10,7 @@ pub mod accel;
 pub mod annotate;
 pub mod bench;
 pub mod camera;
+pub mod cloud_views;
 pub mod compose;
 pub mod frame;
 pub mod gbuffer;

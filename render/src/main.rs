@@ -5,6 +5,7 @@ use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
 use pam_render::bench::{BenchConfig, run_bench};
+use pam_render::cloud_views::{CloudViewsConfig, render_cloud_views};
 use pam_render::job::{JobConfig, run_job};
 use pam_render::preview::{PreviewConfig, write_preview};
 use scenes::preset::Preset;
@@ -25,7 +26,26 @@ Examples:
   pam-render preview --preset builtin --out preview.png
 
   # speed: BVH build, primary Mrays/s, frames/s end to end (640x480, ycbv settings)
-  pam-render bench --json";
+  pam-render bench --json
+
+  # a point-cloud classification set of rendered single-object views (see clouds --help)
+  pam-render clouds --out datasets/clouds";
+
+const CLOUDS_EXAMPLES: &str = "\
+Examples:
+  # 100 views of each built-in object, 1024 points each, 80/20 train/test split by view
+  pam-render clouds --out datasets/clouds
+
+  # the YCB-Video models, 200 views each, 2048 points, another seed
+  pam-render clouds --models ../shared/meshes/ycbv --out datasets/ycbv_clouds \\
+                    --views 200 --points 2048 --seed 3
+
+  # two objects only, by name or BOP id, for a quick look
+  pam-render clouds --out /tmp/clouds --objects can,mug --views 5
+
+The set is in the modelnet40_normal_resampled layout (modelnet40_shape_names.txt,
+modelnet40_train.txt, modelnet40_test.txt, <class>/<class>_NNNN.txt with x,y,z,nx,ny,nz lines),
+read back by scenes::clouds::ClassCloudSet::open and by PointNet++'s ModelNetDataset.";
 
 /// Ray-traced BOP datasets of cluttered, occluded scenes (RGB, depth, amodal and visible
 /// masks, exact poses), on CPUs, reproducible from a seed.
@@ -44,6 +64,10 @@ enum Command {
     Preview(PreviewArgs),
     /// Measure BVH build time, primary-ray throughput and end-to-end frames/s.
     Bench(BenchArgs),
+    /// Render single-object views and write their back-projected depth as a point-cloud
+    /// classification set (one class per object, modelnet40_normal_resampled layout).
+    #[command(after_help = CLOUDS_EXAMPLES)]
+    Clouds(CloudsArgs),
 }
 
 #[derive(Args, Debug, Clone)]
@@ -119,6 +143,35 @@ struct BenchArgs {
     /// Print one JSON object instead of a table.
     #[arg(long)]
     json: bool,
+}
+
+#[derive(Args, Debug)]
+struct CloudsArgs {
+    /// Root folder of the set to write.
+    #[arg(long)]
+    out: PathBuf,
+    /// Models folder (BOP `models/` + models_info.json, or YCB-Video `<name>/textured.obj`);
+    /// without it the built-in objects are rendered.
+    #[arg(long)]
+    models: Option<PathBuf>,
+    /// Only these objects, by name or BOP id, comma-separated (default: all).
+    #[arg(long, value_delimiter = ',')]
+    objects: Option<Vec<scenes::catalogue::ObjectRef>>,
+    /// Views per object; the first 80% are the train split, the rest test.
+    #[arg(long, default_value_t = 100)]
+    views: u32,
+    /// Points per cloud (padded by repetition when fewer pixels are visible).
+    #[arg(long, default_value_t = 1024)]
+    points: usize,
+    /// Views with fewer visible object pixels are skipped.
+    #[arg(long, default_value_t = 100)]
+    min_pixels: usize,
+    /// Run seed: every random choice flows from it.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Worker threads (default: all cores). The output does not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
 }
 
 fn parse_shard(s: &str) -> Result<(u32, u32), String> {
@@ -204,6 +257,23 @@ fn run(cli: Cli) -> Result<(), String> {
             } else {
                 print!("{}", report.table());
             }
+        }
+        Some(Command::Clouds(a)) => {
+            set_threads(a.threads)?;
+            let cfg = CloudViewsConfig {
+                models_dir: a.models,
+                objects: a.objects,
+                out: a.out.clone(),
+                views: a.views,
+                points: a.points,
+                seed: a.seed,
+                min_pixels: a.min_pixels,
+                progress: true,
+                ..Default::default()
+            };
+            let summary = render_cloud_views(&cfg).map_err(|e| e.to_string())?;
+            print!("{}", summary.report());
+            println!("set: {}", a.out.display());
         }
         None => {
             let a = cli.render;

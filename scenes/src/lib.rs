@@ -12,6 +12,7 @@
 //! - [`real`]: readers for YCB-Video's native and DenseFusion's LineMod layouts, and the YCB
 //!   mesh-to-`points.xyz` alignment.
 //! - [`preset`]: TOML scene descriptions for the renderer, with the shipped presets.
+//! - [`clouds`]: point-cloud classification sets (ModelNet40 meshes and resampled clouds).
 //!
 //! What it is not for: rendering (`render`), networks (`infer`), training (`train`). It has no
 //! GPU or tensor dependency, so every crate can use it cheaply.
@@ -22,6 +23,7 @@
 pub mod annotated;
 pub mod bop;
 pub mod catalogue;
+pub mod clouds;
 pub mod error;
 pub mod export;
 pub mod geometry;

@@ -94,7 +94,7 @@ impl PoseTrainingConfig {
                         .with_refine_model_points(Some(2600)),
                 )
             }
-            // A CPU run of about an hour (16,000 samples at ~4.5 samples/s): infer's CPU-sized
+            // A CPU run of under an hour (12,000 samples at ~4.5 samples/s): infer's CPU-sized
             // network, a faster learning rate, an Adam step every 2 samples (better than every
             // 8 at this budget: 114 against 120 mm after 1,600 samples, docs/train.md) and no
             // refiner (its margins are not reached in that time).
@@ -120,7 +120,7 @@ impl PoseTrainingConfig {
                     )
                     .with_learning_rate(3e-4)
                     .with_accumulation(2)
-                    .with_epochs(8)
+                    .with_epochs(6)
                     .with_max_samples_per_epoch(Some(2000))
                     .with_train_refiner(false)
                     .with_max_val_samples(Some(200)),

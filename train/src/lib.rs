@@ -12,6 +12,7 @@
 
 pub mod ablation;
 pub mod bench;
+pub mod classify;
 pub mod data;
 pub mod error;
 pub mod export;

@@ -52,6 +52,14 @@ Examples:
   pam-infer run --weights runs/ycbv/best --dataset real_bop/test --out real.csv
   pam-infer eval --results real.csv --dataset real_bop/test
 
+  # PointNet + PAM on ModelNet40, the paper's schedule (250 epochs), then DGCNN + PAM on a
+  # 2-core CPU (12 epochs); --resume continues either after an interruption
+  pam-train classify --data ModelNet40 --model pointnet --pam --out runs/pointnet-pam
+  pam-train classify --data ModelNet40 --model dgcnn --pam --preset quick --out runs/dgcnn-pam
+
+  # ms per batch of 32 x 1024 points: PointNet and DGCNN, with and without PAM
+  RAYON_NUM_THREADS=2 pam-train classify-bench
+
   # print a preset's full config (edit it and pass it back with --config)
   pam-train presets --preset quick --objects 3";
 
@@ -80,6 +88,10 @@ enum Command {
     Presets(cli::presets::PresetsArgs),
     /// Training samples per second, base and PAM, on synthetic samples.
     Bench(cli::bench::BenchArgs),
+    /// Train PointNet or DGCNN (with or without PAMs) on a point-cloud classification set.
+    Classify(Box<cli::classify::ClassifyArgs>),
+    /// Milliseconds per batch of PointNet and DGCNN, with and without PAMs.
+    ClassifyBench(cli::classify::ClassifyBenchArgs),
 }
 
 fn main() -> ExitCode {
@@ -100,6 +112,8 @@ fn main() -> ExitCode {
         Command::Export(args) => cli::export::run(*args),
         Command::Presets(args) => cli::presets::run(args),
         Command::Bench(args) => cli::bench::run(args),
+        Command::Classify(args) => cli::classify::run(*args),
+        Command::ClassifyBench(args) => cli::classify::bench(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -2,6 +2,7 @@
 
 pub mod ablation;
 pub mod bench;
+pub mod classify;
 pub mod export;
 pub mod pose;
 pub mod presets;

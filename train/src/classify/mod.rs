@@ -1,0 +1,36 @@
+//! Training the ModelNet40 classifiers of the design note (§9): PointNet and DGCNN, each with
+//! or without PAMs, as pam-infer defines them ([`pam_infer::model::classify`]).
+//!
+//! - [`config`]: the run's settings and the `pointnet` / `dgcnn` presets (and `quick`);
+//! - [`data`]: where clouds come from ([`ClassSamples`]), epoch order, batches, augmentation;
+//! - [`synthetic`]: a three-shape set for smoke runs, tests and the benchmark;
+//! - [`loss`]: cross-entropy with DGCNN's label smoothing;
+//! - [`metrics`]: confusion counts, overall and class-mean accuracy;
+//! - [`trainer`]: the network and its optimiser, steps, evaluation, checkpoints;
+//! - [`run`]: the whole run (epochs, metrics, resume, best network);
+//! - [`summary`]: the run's report;
+//! - [`bench`]: milliseconds per batch, forward and training, of the four networks.
+//!
+//! ModelNet40 has a train and a test split only; the runs score the test split every epoch and
+//! keep the best test epoch, as PointNet's and DGCNN's scripts report it (see [`run`]).
+
+pub mod bench;
+pub mod config;
+pub mod data;
+pub mod loss;
+pub mod metrics;
+pub mod run;
+pub mod summary;
+pub mod synthetic;
+pub mod trainer;
+
+pub use bench::{ClassifyBenchConfig, ClassifyBenchReport, ClassifyBenchRow, run_classify_bench};
+pub use config::{
+    ClassifierKind, ClassifyAugmentConfig, ClassifyTrainingConfig, LrSchedule, OptimizerConfig,
+};
+pub use data::{ClassSamples, CloudBatch, InMemoryClouds};
+pub use metrics::Confusion;
+pub use run::{ClassifierCard, ClassifyEpochMetrics, run_classify_training};
+pub use summary::ClassifyRunSummary;
+pub use synthetic::SyntheticShapes;
+pub use trainer::ClassifyTrainer;

@@ -1,0 +1,198 @@
+//! `pam-train classify` (train PointNet / DGCNN, with or without PAMs, on a point-cloud
+//! classification set) and `pam-train classify-bench` (their milliseconds per batch).
+
+use std::path::PathBuf;
+
+use pam_train::classify::{
+    ClassSamples, ClassifierKind, ClassifyBenchConfig, ClassifyTrainingConfig, InMemoryClouds,
+    SyntheticShapes, run_classify_bench, run_classify_training,
+};
+use pam_train::run_dir::CONFIG_FILE;
+use pam_train::{Result, TrainError};
+
+#[derive(clap::Args, Debug)]
+pub struct ClassifyArgs {
+    /// The set: ModelNet40's OFF tree (`ROOT/<class>/{train,test}/*.off`) or
+    /// `modelnet40_normal_resampled`.
+    #[arg(long, conflicts_with = "synthetic")]
+    pub data: Option<PathBuf>,
+    /// No data set: spheres, cubes and cylinders, this many training clouds of each (a quarter
+    /// as many test clouds), to try the pipeline.
+    #[arg(long)]
+    pub synthetic: Option<usize>,
+    /// pointnet or dgcnn (default on --resume: the run's own config).
+    #[arg(long)]
+    pub model: Option<String>,
+    /// Put PAMs at the design note's sites (PointNet: after the 64-, 128- and 1024-d shared
+    /// MLP outputs; DGCNN: after each EdgeConv).
+    #[arg(long)]
+    pub pam: bool,
+    /// original (the paper's schedule, 250 epochs) or quick (12 epochs, for a CPU).
+    #[arg(long, default_value = "original")]
+    pub preset: String,
+    /// A classification training config JSON instead of --model / --preset.
+    #[arg(long, conflicts_with_all = ["model", "preset", "pam"])]
+    pub config: Option<PathBuf>,
+    /// The run folder.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Continue the run in --out from its last checkpoint.
+    #[arg(long)]
+    pub resume: bool,
+    /// Override the config's epochs.
+    #[arg(long)]
+    pub epochs: Option<usize>,
+    /// Override the config's batch size.
+    #[arg(long)]
+    pub batch: Option<usize>,
+    /// Override the config's points per cloud.
+    #[arg(long)]
+    pub points: Option<usize>,
+    /// Override the config's seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Print the config that would run, as JSON, and stop.
+    #[arg(long)]
+    pub print_config: bool,
+    /// Backend: flex (default), ndarray or wgpu, where compiled in.
+    #[arg(long)]
+    pub device: Option<String>,
+}
+
+/// The training and test clouds of the arguments' data.
+fn open_data(
+    args: &ClassifyArgs,
+    points: usize,
+    seed: u64,
+) -> Result<(InMemoryClouds, InMemoryClouds)> {
+    if let Some(per_class) = args.synthetic {
+        let train = SyntheticShapes {
+            per_class,
+            points,
+            seed,
+        };
+        let test = SyntheticShapes {
+            per_class: (per_class / 4).max(1),
+            points,
+            seed: seed.wrapping_add(1),
+        };
+        return Ok((train.build(), test.build()));
+    }
+    match &args.data {
+        Some(dir) => Err(TrainError::Invalid(format!(
+            "--data {}: reading ModelNet40 is not in this build yet (it needs the `scenes::clouds` \
+             readers); use --synthetic N meanwhile",
+            dir.display()
+        ))),
+        None => Err(TrainError::Invalid(
+            "no data: pass --data DIR (ModelNet40) or --synthetic N".into(),
+        )),
+    }
+}
+
+/// The class count of the arguments' data without reading its clouds.
+fn class_count(args: &ClassifyArgs) -> Result<usize> {
+    if args.synthetic.is_some() {
+        return Ok(pam_train::classify::synthetic::SHAPES.len());
+    }
+    // The data's readers report the count once they are in; until then `open_data` fails first.
+    open_data(args, 1, 0).map(|(train, _)| train.class_count())
+}
+
+pub fn run(args: ClassifyArgs) -> Result<()> {
+    let mut config = match (&args.config, &args.model) {
+        (Some(path), _) => scenes::io::read_json(path)?,
+        (None, Some(model)) => ClassifyTrainingConfig::preset(
+            ClassifierKind::parse(model)?,
+            &args.preset,
+            args.pam,
+            class_count(&args)?,
+        )?,
+        (None, None) if args.resume => scenes::io::read_json(&args.out.join(CONFIG_FILE))?,
+        (None, None) => {
+            return Err(TrainError::Invalid(
+                "pass --model pointnet|dgcnn (or --config FILE, or --resume a run)".into(),
+            ));
+        }
+    };
+    if let Some(e) = args.epochs {
+        config.epochs = e;
+    }
+    if let Some(b) = args.batch {
+        config.batch_size = b;
+    }
+    if let Some(p) = args.points {
+        config.points = p;
+    }
+    if let Some(s) = args.seed {
+        config.seed = s;
+    }
+    if args.print_config {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&config).expect("configs serialise")
+        );
+        return Ok(());
+    }
+    let (train, test) = open_data(&args, config.points, config.seed)?;
+    eprintln!(
+        "{} training and {} test clouds of {} classes, {} points each",
+        train.len(),
+        test.len(),
+        train.class_count(),
+        config.points
+    );
+    let device = pam_infer::backend::device(args.device.as_deref())?.autodiff();
+    run_classify_training(&config, &train, &test, &args.out, args.resume, &device)?;
+    Ok(())
+}
+
+#[derive(clap::Args, Debug)]
+pub struct ClassifyBenchArgs {
+    /// Clouds per batch.
+    #[arg(long, default_value_t = 32)]
+    pub batch: usize,
+    /// Points per cloud.
+    #[arg(long, default_value_t = 1024)]
+    pub points: usize,
+    /// Timed runs per number (the median is reported).
+    #[arg(long, default_value_t = 5)]
+    pub repeats: usize,
+    /// Untimed runs first.
+    #[arg(long, default_value_t = 1)]
+    pub warmup: usize,
+    /// DGCNN's neighbours (default 20).
+    #[arg(long)]
+    pub k: Option<usize>,
+    /// Backend: flex (default), ndarray or wgpu, where compiled in.
+    #[arg(long)]
+    pub device: Option<String>,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn bench(args: ClassifyBenchArgs) -> Result<()> {
+    let device = match args.device.as_deref() {
+        Some(name) => Some(pam_infer::backend::device(Some(name))?),
+        None => None,
+    };
+    let report = run_classify_bench(&ClassifyBenchConfig {
+        batch: args.batch,
+        points: args.points,
+        repeats: args.repeats,
+        warmup: args.warmup,
+        dgcnn_k: args.k,
+        device,
+        ..ClassifyBenchConfig::default()
+    })?;
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string(&report).expect("report serialises")
+        );
+    } else {
+        print!("{}", report.to_table());
+    }
+    Ok(())
+}

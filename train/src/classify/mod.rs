@@ -3,6 +3,7 @@
 //!
 //! - [`config`]: the run's settings and the `pointnet` / `dgcnn` presets (and `quick`);
 //! - [`data`]: where clouds come from ([`ClassSamples`]), epoch order, batches, augmentation;
+//! - [`cloudset`]: those clouds from a `scenes` set (ModelNet40 meshes or resampled files);
 //! - [`synthetic`]: a three-shape set for smoke runs, tests and the benchmark;
 //! - [`loss`]: cross-entropy with DGCNN's label smoothing;
 //! - [`metrics`]: confusion counts, overall and class-mean accuracy;
@@ -15,6 +16,7 @@
 //! keep the best test epoch, as PointNet's and DGCNN's scripts report it (see [`run`]).
 
 pub mod bench;
+pub mod cloudset;
 pub mod config;
 pub mod data;
 pub mod loss;
@@ -25,6 +27,7 @@ pub mod synthetic;
 pub mod trainer;
 
 pub use bench::{ClassifyBenchConfig, ClassifyBenchReport, ClassifyBenchRow, run_classify_bench};
+pub use cloudset::CloudSetSplit;
 pub use config::{
     ClassifierKind, ClassifyAugmentConfig, ClassifyTrainingConfig, LrSchedule, OptimizerConfig,
 };

@@ -85,7 +85,7 @@ fn cube_point(r: &mut ChaCha8Rng) -> [f32; 3] {
     let h = 1.0 / 3f32.sqrt();
     let face: usize = r.random_range(0..6);
     let mut p: [f32; 3] = std::array::from_fn(|_| r.random_range(-h..h));
-    p[face / 2] = if face % 2 == 0 { h } else { -h };
+    p[face / 2] = if face.is_multiple_of(2) { h } else { -h };
     p
 }
 

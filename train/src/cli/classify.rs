@@ -3,14 +3,36 @@
 
 use std::path::PathBuf;
 
+use scenes::clouds::ClassCloudSet;
+
 use pam_train::classify::{
-    ClassSamples, ClassifierKind, ClassifyBenchConfig, ClassifyTrainingConfig, InMemoryClouds,
-    SyntheticShapes, run_classify_bench, run_classify_training,
+    ClassSamples, ClassifierKind, ClassifyBenchConfig, ClassifyTrainingConfig, CloudSetSplit,
+    InMemoryClouds, SyntheticShapes, run_classify_bench, run_classify_training,
 };
 use pam_train::run_dir::CONFIG_FILE;
 use pam_train::{Result, TrainError};
 
+const CLASSIFY_EXAMPLES: &str = "\
+Examples:
+  # PointNet + PAM, the paper's schedule (250 epochs); the same command with --resume continues it
+  pam-train classify --data ModelNet40 --model pointnet --pam --out runs/pointnet-pam
+
+  # DGCNN without PAM, shortened for a 2-core CPU (12 epochs), on 512 points per cloud
+  pam-train classify --data modelnet40_normal_resampled --model dgcnn --preset quick \\
+            --points 512 --out runs/dgcnn-quick
+
+  # continue it up to 20 epochs after an interruption (the config comes from the run folder)
+  pam-train classify --data modelnet40_normal_resampled --out runs/dgcnn-quick --resume --epochs 20
+
+  # no data set: spheres, cubes and cylinders, to try the pipeline in a minute
+  pam-train classify --synthetic 32 --model pointnet --preset quick --points 256 --out runs/try
+
+  # print a preset's config, edit it, and train with it
+  pam-train classify --data ModelNet40 --model dgcnn --pam --print-config --out x > dgcnn.json
+  pam-train classify --data ModelNet40 --config dgcnn.json --out runs/dgcnn-edited";
+
 #[derive(clap::Args, Debug)]
+#[command(after_help = CLASSIFY_EXAMPLES)]
 pub struct ClassifyArgs {
     /// The set: ModelNet40's OFF tree (`ROOT/<class>/{train,test}/*.off`) or
     /// `modelnet40_normal_resampled`.
@@ -78,25 +100,31 @@ fn open_data(
         };
         return Ok((train.build(), test.build()));
     }
-    match &args.data {
-        Some(dir) => Err(TrainError::Invalid(format!(
-            "--data {}: reading ModelNet40 is not in this build yet (it needs the `scenes::clouds` \
-             readers); use --synthetic N meanwhile",
-            dir.display()
-        ))),
-        None => Err(TrainError::Invalid(
-            "no data: pass --data DIR (ModelNet40) or --synthetic N".into(),
-        )),
-    }
+    let dir = data_dir(args)?;
+    let (train, test) = CloudSetSplit::open_train_test(dir, points, seed)?;
+    eprintln!(
+        "reading {} clouds of {}",
+        train.len() + test.len(),
+        dir.display()
+    );
+    Ok((
+        InMemoryClouds::collect(&train)?,
+        InMemoryClouds::collect(&test)?,
+    ))
 }
 
-/// The class count of the arguments' data without reading its clouds.
+fn data_dir(args: &ClassifyArgs) -> Result<&std::path::Path> {
+    args.data.as_deref().ok_or_else(|| {
+        TrainError::Invalid("no data: pass --data DIR (ModelNet40) or --synthetic N".into())
+    })
+}
+
+/// The class count of the arguments' data (its class list, no clouds read).
 fn class_count(args: &ClassifyArgs) -> Result<usize> {
     if args.synthetic.is_some() {
         return Ok(pam_train::classify::synthetic::SHAPES.len());
     }
-    // The data's readers report the count once they are in; until then `open_data` fails first.
-    open_data(args, 1, 0).map(|(train, _)| train.class_count())
+    Ok(ClassCloudSet::open(data_dir(args)?)?.class_count())
 }
 
 pub fn run(args: ClassifyArgs) -> Result<()> {
@@ -148,6 +176,9 @@ pub fn run(args: ClassifyArgs) -> Result<()> {
 }
 
 #[derive(clap::Args, Debug)]
+#[command(
+    after_help = "Example:\n  RAYON_NUM_THREADS=2 pam-train classify-bench --json > classify-bench.json"
+)]
 pub struct ClassifyBenchArgs {
     /// Clouds per batch.
     #[arg(long, default_value_t = 32)]

@@ -109,7 +109,7 @@ fn jitter_is_clipped_and_has_the_asked_spread() {
 }
 
 #[test]
-fn scale_and_shift_are_one_draw_per_axis_in_dgccns_ranges() {
+fn scale_and_shift_are_one_draw_per_axis_in_dgcnns_ranges() {
     let before = cloud();
     for seed in 0..20 {
         let mut scaled = before.clone();
@@ -130,9 +130,9 @@ fn scale_and_shift_are_one_draw_per_axis_in_dgccns_ranges() {
             assert!((2.0 / 3.0..=1.5).contains(&s), "scale {s}");
             let t = shifted[0][k] - before[0][k];
             assert!((-0.2..=0.2).contains(&t), "shift {t}");
-            for j in 0..before.len() {
-                assert!((scaled[j][k] - before[j][k] * s).abs() < 1e-5);
-                assert!((shifted[j][k] - before[j][k] - t).abs() < 1e-5);
+            for ((b, sc), sh) in before.iter().zip(&scaled).zip(&shifted) {
+                assert!((sc[k] - b[k] * s).abs() < 1e-5);
+                assert!((sh[k] - b[k] - t).abs() < 1e-5);
             }
         }
     }
@@ -196,9 +196,9 @@ fn batches_are_channels_first_and_thread_independent() {
     // Without augmentation: cloud 1's first 8 points, x then y then z rows.
     let plain = load_batch(&set, &[1], 8, None).unwrap();
     let points = &set.clouds[1].0;
-    for j in 0..8 {
-        for k in 0..3 {
-            assert_eq!(plain.points[k * 8 + j], points[j][k]);
+    for (j, p) in points.iter().take(8).enumerate() {
+        for (k, &v) in p.iter().enumerate() {
+            assert_eq!(plain.points[k * 8 + j], v);
         }
     }
     assert!(load_batch(&set, &[0], 17, None).is_err(), "17 of 16 points");

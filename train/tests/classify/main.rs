@@ -3,6 +3,7 @@
 
 mod augment;
 mod bench;
+mod cloudset;
 mod common;
 mod config;
 mod loss;

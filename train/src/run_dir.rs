@@ -220,6 +220,37 @@ impl RunDir {
     }
 }
 
+/// Fails unless the config a run is resumed with (`asked`) is the one it was started with
+/// (`saved`, read from `file`) but for the top-level `epochs`, naming the fields that differ.
+pub fn check_resume_config<C: Serialize>(saved: &C, asked: &C, file: &Path) -> Result<()> {
+    let without_epochs = |c: &C| {
+        let mut v = serde_json::to_value(c).expect("configs serialise");
+        if let Some(o) = v.as_object_mut() {
+            o.remove("epochs");
+        }
+        v
+    };
+    let (a, b) = (without_epochs(saved), without_epochs(asked));
+    if a == b {
+        return Ok(());
+    }
+    let differ: Vec<String> = match (a.as_object(), b.as_object()) {
+        (Some(a), Some(b)) => a
+            .iter()
+            .filter(|(k, v)| b.get(*k) != Some(*v))
+            .map(|(k, _)| k.clone())
+            .collect(),
+        _ => vec!["(all)".into()],
+    };
+    Err(TrainError::Config {
+        file: file.to_path_buf(),
+        field: differ.join(", "),
+        message: "differs from the config the run was started with; only `epochs` may change \
+                  on --resume"
+            .into(),
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -103,7 +103,7 @@ pub fn run_seg_training_on(
     config.validate(&config_path, classes.len())?;
     let (run, config, resumed) = if resume {
         let (run, saved): (RunDir, SegTrainingConfig) = RunDir::open(out)?;
-        check_same_run(&saved, config, &config_path)?;
+        crate::run_dir::check_resume_config(&saved, config, &config_path)?;
         if saved.epochs != config.epochs {
             let json = serde_json::to_vec_pretty(config).expect("configs serialise");
             scenes::io::write_atomic(&config_path, &json)?;
@@ -277,30 +277,6 @@ fn validate(
         total.confusion.merge(&e.confusion);
     }
     Ok(total)
-}
-
-/// Fails unless `asked` is `saved` but for the number of epochs, naming the fields that differ.
-fn check_same_run(saved: &SegTrainingConfig, asked: &SegTrainingConfig, file: &Path) -> Result<()> {
-    let a = serde_json::to_value(saved.clone().with_epochs(0)).expect("configs serialise");
-    let b = serde_json::to_value(asked.clone().with_epochs(0)).expect("configs serialise");
-    if a == b {
-        return Ok(());
-    }
-    let differ: Vec<String> = match (a.as_object(), b.as_object()) {
-        (Some(a), Some(b)) => a
-            .iter()
-            .filter(|(k, v)| b.get(*k) != Some(*v))
-            .map(|(k, _)| k.clone())
-            .collect(),
-        _ => vec!["(all)".into()],
-    };
-    Err(TrainError::Config {
-        file: file.to_path_buf(),
-        field: differ.join(", "),
-        message: "differs from the config the run was started with; only `epochs` may change \
-                  on --resume"
-            .into(),
-    })
 }
 
 fn progress_bar(len: usize, epoch: usize, epochs: usize) -> ProgressBar {

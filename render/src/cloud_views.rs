@@ -7,9 +7,13 @@
 //! [`CloudViewsConfig::fill`] of the image's shorter side. The object's pixels of the exact
 //! z-depth (no sensor noise) are back-projected to camera-frame points in mm, with the
 //! camera-facing normals of the triangles hit; N of them are drawn (padded by cyclic
-//! repetition when fewer are visible; views with fewer than `min_pixels` are skipped), then
+//! repetition when fewer are visible; views with fewer than `min_pixels` are skipped) and
+//! shuffled (so the first n of them are a uniform subsample, as in PointNet++'s files), then
 //! moved to the unit sphere (centroid at 0, max norm 1), keeping the camera's axes (x right,
-//! y down, z forward). Views `0..n_train` of every object are the train split, the rest test.
+//! y down, z forward). Two options make the set closer to ModelNet40, whose shapes are aligned
+//! and whose sizes differ: [`ViewFrame::Object`] writes the points in the object's own frame
+//! (the view decides only which side is seen), and [`ViewScale::FixedMm`] divides by a fixed
+//! length instead of the cloud's own radius, so a can stays smaller than a cracker box. Views `0..n_train` of every object are the train split, the rest test.
 //! The set is written in the `modelnet40_normal_resampled` layout
 //! ([`scenes::clouds::writer`]), items named `<object>_<view + 1, 4 digits>`.
 //!
@@ -46,6 +50,29 @@ pub mod purpose {
     pub const CAMERA: u64 = 111;
     /// Which visible pixels become the cloud's points.
     pub const POINTS: u64 = 112;
+    /// The order they are written in.
+    pub const ORDER: u64 = 113;
+}
+
+/// The axes a view's cloud is written in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ViewFrame {
+    /// The camera's (x right, y down, z forward): every view is in a random orientation.
+    #[default]
+    Camera,
+    /// The object model's own axes, as ModelNet40's aligned shapes: views differ only in the
+    /// side that is seen.
+    Object,
+}
+
+/// How a view's cloud is scaled once its centroid is at the origin.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum ViewScale {
+    /// Divided by its largest norm (PointNet++'s `pc_normalize`): sizes are lost.
+    #[default]
+    UnitSphere,
+    /// Divided by a fixed length in mm: sizes are kept.
+    FixedMm(f64),
 }
 
 /// What to render.
@@ -71,6 +98,8 @@ pub struct CloudViewsConfig {
     pub intrinsics: Intrinsics,
     /// Share of the image's shorter side the object's bounding sphere spans (0..1).
     pub fill: f64,
+    pub frame: ViewFrame,
+    pub scale: ViewScale,
     pub progress: bool,
 }
 
@@ -87,6 +116,8 @@ impl Default for CloudViewsConfig {
             train_fraction: 0.8,
             intrinsics: Intrinsics::LINEMOD.scaled(0.5),
             fill: 0.8,
+            frame: ViewFrame::Camera,
+            scale: ViewScale::UnitSphere,
             progress: false,
         }
     }
@@ -123,6 +154,11 @@ impl CloudViewsConfig {
         if !(self.fill > 0.0 && self.fill < 1.0) {
             return bad(format!("fill {}: expected a share in (0, 1)", self.fill));
         }
+        if let ViewScale::FixedMm(mm) = self.scale
+            && !(mm > 0.0 && mm.is_finite())
+        {
+            return bad(format!("scale {mm} mm: expected a positive length"));
+        }
         if !(0.0..=1.0).contains(&self.train_fraction) {
             return bad(format!(
                 "train fraction {}: expected a share in [0, 1]",
@@ -141,7 +177,8 @@ pub struct ViewCloud {
     pub camera: Camera,
     /// Pixels where the object's surface was hit.
     pub visible_pixels: usize,
-    /// The cloud in the canonical frame and the map back to camera mm; `None` when fewer than
+    /// The cloud as written and the map back to mm in [`CloudViewsConfig::frame`]'s axes;
+    /// `None` when fewer than
     /// `min_pixels` pixels were visible.
     pub canonical: Option<(PointCloud, Normalisation)>,
 }
@@ -267,6 +304,7 @@ pub fn render_view(model: &LibraryModel, cfg: &CloudViewsConfig, view: u32) -> V
     let g = GBuffer::trace(&accel, &camera);
     let object_to_camera = camera.world_to_camera.compose(&object);
     let rot = object_to_camera.r;
+    let to_model = object_to_camera.inverse();
     let mesh = &model.object.mesh;
     let k = &camera.intrinsics;
     let mut points = Vec::new();
@@ -286,6 +324,10 @@ pub fn render_view(model: &LibraryModel, cfg: &CloudViewsConfig, view: u32) -> V
             if n.dot(p) > 0.0 {
                 n = -n;
             }
+            let (p, n) = match cfg.frame {
+                ViewFrame::Camera => (p, n),
+                ViewFrame::Object => (to_model.transform_point(p), to_model.transform_vector(n)),
+            };
             points.push(p.as_vec3());
             normals.push(n.as_vec3());
         }
@@ -302,11 +344,17 @@ pub fn render_view(model: &LibraryModel, cfg: &CloudViewsConfig, view: u32) -> V
             points,
             normals: Some(normals),
         };
+        // Shuffled, so that a reader taking the first N points (PointNet++'s does) gets a
+        // uniform subsample rather than the top rows of the image.
         let mut cloud = all
             .resample(cfg.points, seed)
-            .expect("a non-empty cloud resamples");
-        let to_camera = cloud.normalize_unit_sphere();
-        (cloud, to_camera)
+            .expect("a non-empty cloud resamples")
+            .shuffled(rng::hash(&[seed, purpose::ORDER]));
+        let to_frame = match cfg.scale {
+            ViewScale::UnitSphere => cloud.normalize_unit_sphere(),
+            ViewScale::FixedMm(mm) => cloud.normalize_fixed_scale(mm),
+        };
+        (cloud, to_frame)
     });
     ViewCloud {
         object_to_camera,

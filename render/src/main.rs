@@ -5,7 +5,7 @@ use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
 use pam_render::bench::{BenchConfig, run_bench};
-use pam_render::cloud_views::{CloudViewsConfig, render_cloud_views};
+use pam_render::cloud_views::{CloudViewsConfig, ViewFrame, ViewScale, render_cloud_views};
 use pam_render::job::{JobConfig, run_job};
 use pam_render::preview::{PreviewConfig, write_preview};
 use scenes::preset::Preset;
@@ -39,6 +39,11 @@ Examples:
   # the YCB-Video models, 200 views each, 2048 points, another seed
   pam-render clouds --models ../shared/meshes/ycbv --out datasets/ycbv_clouds \\
                     --views 200 --points 2048 --seed 3
+
+  # ModelNet-like: the points in each model's own axes and sizes kept (divided by 100 mm,
+  # read them with pam-train classify --keep-scale)
+  pam-render clouds --models ../shared/meshes/ycbv --out datasets/ycbv_aligned \
+                    --frame object --scale-mm 100
 
   # two objects only, by name or BOP id, for a quick look
   pam-render clouds --out /tmp/clouds --objects can,mug --views 5
@@ -169,6 +174,14 @@ struct CloudsArgs {
     /// Run seed: every random choice flows from it.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// The axes the points are written in: `camera` (each view in a random orientation) or
+    /// `object` (the model's own axes, aligned as ModelNet40's shapes are).
+    #[arg(long, default_value = "camera", value_parser = ["camera", "object"])]
+    frame: String,
+    /// Divide the centred points by this length in mm instead of the cloud's own radius, so
+    /// the clouds keep their sizes (e.g. 100).
+    #[arg(long)]
+    scale_mm: Option<f64>,
     /// Worker threads (default: all cores). The output does not depend on it.
     #[arg(long)]
     threads: Option<usize>,
@@ -268,6 +281,12 @@ fn run(cli: Cli) -> Result<(), String> {
                 points: a.points,
                 seed: a.seed,
                 min_pixels: a.min_pixels,
+                frame: if a.frame == "object" {
+                    ViewFrame::Object
+                } else {
+                    ViewFrame::Camera
+                },
+                scale: a.scale_mm.map_or(ViewScale::UnitSphere, ViewScale::FixedMm),
                 progress: true,
                 ..Default::default()
             };

@@ -23,6 +23,7 @@ mod progress;
 pub mod quickstart;
 pub mod run_dir;
 pub mod schedule;
+pub mod scores;
 pub mod seg;
 
 pub use error::{Result, TrainError};

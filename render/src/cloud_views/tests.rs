@@ -243,9 +243,20 @@ fn small_views_are_padded_by_repetition_or_skipped() {
     let library = ModelLibrary::build(load_objects(&cfg).unwrap(), Vec::new());
     let visible = render_view(&library.models[0], &cfg, 0).visible_pixels;
     assert!((100..1024).contains(&visible), "{visible}");
-    for (i, line) in lines.iter().enumerate() {
-        assert_eq!(*line, lines[i % visible], "line {i}");
+    // Every visible pixel is there floor(1024 / visible) or one more times, in a shuffled
+    // order: the first `visible` lines are not the pixels in image order.
+    let mut counts: BTreeMap<&str, usize> = BTreeMap::new();
+    for line in &lines {
+        *counts.entry(line).or_default() += 1;
     }
+    assert_eq!(counts.len(), visible);
+    let least = 1024 / visible;
+    assert!(counts.values().all(|&c| c == least || c == least + 1));
+    let first: BTreeMap<&str, usize> = lines[..visible].iter().map(|l| (*l, 0)).collect();
+    assert!(
+        first.len() < visible,
+        "the first {visible} lines are all distinct"
+    );
 
     let skipped = tempfile::tempdir().unwrap();
     let cfg = CloudViewsConfig {
@@ -314,4 +325,75 @@ fn splits_options_and_objects() {
     assert!(p0.transform_point(centre).length() < 1e-9);
     let on_axis = c0.world_to_camera.transform_point(DVec3::ZERO);
     assert!(on_axis.x.abs() < 1e-9 && on_axis.y.abs() < 1e-9 && on_axis.z > 0.0);
+}
+
+#[test]
+fn object_frame_and_fixed_scale_keep_alignment_and_size() {
+    let camera_cfg = CloudViewsConfig {
+        objects: Some(vec![ObjectRef::from("mug")]),
+        views: 3,
+        ..Default::default()
+    };
+    let object_cfg = CloudViewsConfig {
+        frame: ViewFrame::Object,
+        scale: ViewScale::FixedMm(100.0),
+        ..camera_cfg.clone()
+    };
+    let objects = load_objects(&camera_cfg).unwrap();
+    let mesh = objects[0].mesh.clone();
+    let library = ModelLibrary::build(objects, Vec::new());
+    for view in 0..3 {
+        let seen = render_view(&library.models[0], &camera_cfg, view);
+        let aligned = render_view(&library.models[0], &object_cfg, view);
+        let (camera_cloud, to_camera) = seen.canonical.as_ref().unwrap();
+        let (object_cloud, to_model) = aligned.canonical.as_ref().unwrap();
+        assert_eq!(to_model.scale, 100.0);
+        let to_model_pose = seen.object_to_camera.inverse();
+        let mut worst_mesh = 0.0f64;
+        let mut worst_pair = 0.0f64;
+        for (p, q) in object_cloud.points.iter().zip(&camera_cloud.points) {
+            // Read back with the fixed scale, the point is on the model in its own frame...
+            let p_model = to_model.invert(*p);
+            worst_mesh = worst_mesh.max(distance_to_mesh(&mesh, p_model));
+            // ... and it is the camera-frame point of the same pixel, moved into that frame.
+            let q_model = to_model_pose.transform_point(to_camera.invert(*q));
+            worst_pair = worst_pair.max((p_model - q_model).length());
+        }
+        assert!(
+            worst_mesh < 2e-3,
+            "view {view}: {worst_mesh} mm off the mesh"
+        );
+        assert!(
+            worst_pair < 1e-3,
+            "view {view}: {worst_pair} mm between frames"
+        );
+        // The size survives: the radius in file units is the radius in mm over 100 mm.
+        let radius = object_cloud
+            .points
+            .iter()
+            .map(|p| p.length())
+            .fold(0.0, f32::max);
+        assert!(
+            (radius as f64 * 100.0 - to_camera.scale).abs() < 1e-2,
+            "{radius}"
+        );
+        // The file order is shuffled: the first 128 points are spread over the whole view
+        // (in image order they would be its top rows, far from the centroid).
+        let head: DVec3 = object_cloud.points[..128]
+            .iter()
+            .map(|p| p.as_dvec3())
+            .sum::<DVec3>()
+            / 128.0;
+        assert!(head.length() < 0.2 * radius as f64, "view {view}: {head}");
+    }
+    let bad = CloudViewsConfig {
+        scale: ViewScale::FixedMm(0.0),
+        ..object_cfg
+    };
+    assert!(
+        render_cloud_views(&bad)
+            .unwrap_err()
+            .to_string()
+            .contains("scale")
+    );
 }

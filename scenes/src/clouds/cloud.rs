@@ -8,6 +8,7 @@
 
 use glam::{DVec3, Vec3};
 use rand::SeedableRng;
+use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 
 use crate::error::{Error, Result};
@@ -91,6 +92,16 @@ impl PointCloud {
         Normalisation { centre, scale }
     }
 
+    /// Moves the centroid to the origin and divides by a fixed `scale` (in the cloud's unit),
+    /// keeping the cloud's size: clouds of small and large objects stay small and large.
+    pub fn normalize_fixed_scale(&mut self, scale: f64) -> Normalisation {
+        let centre = self.centroid();
+        for p in &mut self.points {
+            *p = ((p.as_dvec3() - centre) / scale).as_vec3();
+        }
+        Normalisation { centre, scale }
+    }
+
     /// Drops the normals (a cloud read with them, used without).
     pub fn without_normals(mut self) -> PointCloud {
         self.normals = None;
@@ -130,6 +141,15 @@ impl PointCloud {
             )));
         }
         Ok(self.select(&subsample_indices(self.len(), n, seed)))
+    }
+
+    /// The points (and normals) in a random order drawn from `seed`, so that the first N of
+    /// them are a uniform subsample: the order readers that take "the first N points" expect
+    /// (PointNet++'s `modelnet40_normal_resampled` files are shuffled the same way).
+    pub fn shuffled(&self, seed: u64) -> PointCloud {
+        let mut order: Vec<usize> = (0..self.len()).collect();
+        order.shuffle(&mut ChaCha8Rng::seed_from_u64(seed));
+        self.select(&order)
     }
 
     /// Exactly `n` points: a seeded subsample when there are more, all of them repeated
@@ -198,6 +218,19 @@ mod tests {
         let mut one = cloud(&[[5.0, 5.0, 5.0]]);
         assert_eq!(one.normalize_unit_sphere().scale, 1.0);
         assert_eq!(one.points[0], Vec3::ZERO);
+    }
+
+    #[test]
+    fn fixed_scale_keeps_the_size() {
+        let mut c = cloud(&[[0.0, 0.0, 0.0], [0.0, 2.0, 0.0], [3.0, 1.0, 0.0]]);
+        let n = c.normalize_fixed_scale(4.0);
+        assert_eq!(n.centre, DVec3::new(1.0, 1.0, 0.0));
+        assert_eq!(n.scale, 4.0);
+        let want = [[-0.25, -0.25, 0.0], [-0.25, 0.25, 0.0], [0.5, 0.0, 0.0]];
+        for (p, w) in c.points.iter().zip(want) {
+            assert_eq!(p.to_array(), w);
+        }
+        assert!((n.invert(c.points[2]) - DVec3::new(3.0, 1.0, 0.0)).length() < 1e-12);
     }
 
     #[test]

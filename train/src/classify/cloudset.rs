@@ -2,7 +2,8 @@
 //! meshes or `modelnet40_normal_resampled`), one split of it.
 //!
 //! Clouds come from [`ClassCloudSet::load`] with the run's points and seed: mesh surfaces are
-//! sampled once per (seed, item) and every set is normalised to the unit sphere; the same item
+//! sampled once per (seed, item) and normalised to the unit sphere unless the run keeps the
+//! file's scale; the same item
 //! gives the same cloud in every epoch (augmentation then varies it).
 
 use std::path::Path;
@@ -44,13 +45,19 @@ impl CloudSetSplit {
 
     /// The train and test splits of the set at `root`, `points` points per cloud (the first
     /// ones of a resampled file, an area-uniform sample of a mesh from `seed`), no normals,
-    /// normalised to the unit sphere.
-    pub fn open_train_test(root: &Path, points: usize, seed: u64) -> Result<(Self, Self)> {
+    /// normalised to the unit sphere when `normalize`.
+    pub fn open_train_test(
+        root: &Path,
+        points: usize,
+        seed: u64,
+        normalize: bool,
+    ) -> Result<(Self, Self)> {
         let set = Arc::new(ClassCloudSet::open(root)?);
         let options = CloudOptions {
             points,
             seed,
             normals: false,
+            normalize,
             ..CloudOptions::default()
         };
         Ok((

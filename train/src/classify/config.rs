@@ -204,6 +204,11 @@ pub struct ClassifyTrainingConfig {
     /// Points per cloud (the first this many of each cloud the data gives).
     #[config(default = 1024)]
     pub points: usize,
+    /// Move every cloud to the unit sphere as it is read (PointNet++'s loader). `false` keeps
+    /// the file's coordinates: sets written with `pam-render clouds --scale-mm`, whose sizes
+    /// tell classes apart.
+    #[config(default = true)]
+    pub normalize: bool,
     #[config(default = "ClassifyAugmentConfig::new()")]
     pub augment: ClassifyAugmentConfig,
     /// DGCNN's label smoothing: the target is `1 - eps` for the true class and
@@ -253,9 +258,11 @@ impl ClassifyTrainingConfig {
             .with_augment(ClassifyAugmentConfig::dgcnn())
     }
 
-    /// The same run shortened for a 2-core CPU: 12 epochs, PointNet's decay every 4 epochs
-    /// (the cosine follows the epoch count by itself). Everything else is the original's.
+    /// The same run shortened for a 2-core CPU: 12 epochs of 512 points per cloud (half the
+    /// multiplies of 1024), PointNet's decay every 4 epochs (the cosine follows the epoch count
+    /// by itself). Everything else is the original's.
     pub fn quick(mut self) -> Self {
+        self.points = 512;
         self.schedule = match self.schedule {
             LrSchedule::Step { factor, floor, .. } => LrSchedule::Step {
                 every_epochs: 4,

@@ -6,7 +6,7 @@
 //! - [`cloudset`]: those clouds from a `scenes` set (ModelNet40 meshes or resampled files);
 //! - [`synthetic`]: a three-shape set for smoke runs, tests and the benchmark;
 //! - [`loss`]: cross-entropy with DGCNN's label smoothing;
-//! - [`metrics`]: confusion counts, overall and class-mean accuracy;
+//! - the confusion counts and accuracies are [`crate::scores`];
 //! - [`trainer`]: the network and its optimiser, steps, evaluation, checkpoints;
 //! - [`run`]: the whole run (epochs, metrics, resume, best network);
 //! - [`summary`]: the run's report;
@@ -20,19 +20,18 @@ pub mod cloudset;
 pub mod config;
 pub mod data;
 pub mod loss;
-pub mod metrics;
 pub mod run;
 pub mod summary;
 pub mod synthetic;
 pub mod trainer;
 
+pub use crate::scores::Confusion;
 pub use bench::{ClassifyBenchConfig, ClassifyBenchReport, ClassifyBenchRow, run_classify_bench};
 pub use cloudset::CloudSetSplit;
 pub use config::{
     ClassifierKind, ClassifyAugmentConfig, ClassifyTrainingConfig, LrSchedule, OptimizerConfig,
 };
 pub use data::{ClassSamples, CloudBatch, InMemoryClouds};
-pub use metrics::Confusion;
 pub use run::{ClassifierCard, ClassifyEpochMetrics, run_classify_training};
 pub use summary::ClassifyRunSummary;
 pub use synthetic::SyntheticShapes;

@@ -191,7 +191,7 @@ pub fn run_classify_training(
             ));
             stats.add(trainer.step(&batch, lr));
             bar.inc(1);
-            let rate = stats.clouds as f64 / started.elapsed().as_secs_f64();
+            let rate = stats.samples as f64 / started.elapsed().as_secs_f64();
             bar.set_message(format!(
                 "loss {:.4}  acc {:.3}  {rate:.1} clouds/s",
                 stats.mean_loss(),
@@ -225,9 +225,9 @@ pub fn run_classify_training(
             test_ce,
             test_overall_accuracy: oa,
             test_class_mean_accuracy: macc,
-            clouds: stats.clouds as usize,
+            clouds: stats.samples as usize,
             seconds: started.elapsed().as_secs_f64(),
-            clouds_per_s: stats.clouds as f64 / train_seconds,
+            clouds_per_s: stats.samples as f64 / train_seconds,
             best,
         };
         tracing::info!(

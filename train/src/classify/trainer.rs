@@ -14,9 +14,9 @@ use pam_infer::weights::native::{load_module, save_module};
 use super::config::{ClassifyTrainingConfig, OptimizerConfig};
 use super::data::{ClassSamples, CloudBatch, load_batch};
 use super::loss::smoothed_cross_entropy;
-use super::metrics::Confusion;
 use crate::error::{Result, TrainError};
 use crate::param_ids::with_path_ids;
+pub use crate::scores::{Confusion, Evaluation, StepStats};
 
 /// The salt of the network's parameter ids (see [`with_path_ids`]).
 pub const CLASSIFIER_SALT: &str = "classifier";
@@ -24,49 +24,6 @@ pub const CLASSIFIER_SALT: &str = "classifier";
 pub const CLASSIFIER_FILE: &str = "classifier.safetensors";
 /// The optimiser's state in a checkpoint folder (burnpack).
 pub const OPTIMIZER_FILE: &str = "optimizer.bpk";
-
-/// Loss and accuracy counts of training steps.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct StepStats {
-    /// Sum over clouds of the step's loss (each step's mean loss times its clouds).
-    pub loss_sum: f64,
-    pub clouds: u64,
-    /// Clouds whose highest logit is their class (before the step).
-    pub correct: u64,
-}
-
-impl StepStats {
-    pub fn add(&mut self, other: StepStats) {
-        self.loss_sum += other.loss_sum;
-        self.clouds += other.clouds;
-        self.correct += other.correct;
-    }
-
-    /// Mean loss per cloud (NaN before any).
-    pub fn mean_loss(&self) -> f64 {
-        self.loss_sum / self.clouds as f64
-    }
-
-    /// Fraction of clouds right (NaN before any).
-    pub fn accuracy(&self) -> f64 {
-        self.correct as f64 / self.clouds as f64
-    }
-}
-
-/// An evaluation pass: the plain cross-entropy (no smoothing, no regulariser) and the
-/// confusion counts.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Evaluation {
-    pub ce_sum: f64,
-    pub confusion: Confusion,
-}
-
-impl Evaluation {
-    /// Mean cross-entropy per cloud (NaN before any).
-    pub fn mean_ce(&self) -> f64 {
-        self.ce_sum / self.confusion.total() as f64
-    }
-}
 
 /// The network being trained and its optimiser.
 pub struct ClassifyTrainer {
@@ -199,7 +156,7 @@ impl ClassifyTrainer {
             .count();
         StepStats {
             loss_sum: mean * batch.len() as f64,
-            clouds: batch.len() as u64,
+            samples: batch.len() as u64,
             correct: correct as u64,
         }
     }

@@ -24,6 +24,11 @@ Examples:
   # continue it up to 20 epochs after an interruption (the config comes from the run folder)
   pam-train classify --data modelnet40_normal_resampled --out runs/dgcnn-quick --resume --epochs 20
 
+  # rendered YCB-Video views in the models' axes with their sizes kept
+  # (pam-render clouds --frame object --scale-mm 100); the YCB models stand on z
+  pam-train classify --data datasets/ycbv_aligned --model pointnet --pam --preset quick \
+            --keep-scale --up-axis 2 --out runs/ycbv-pointnet-pam
+
   # no data set: spheres, cubes and cylinders, to try the pipeline in a minute
   pam-train classify --synthetic 32 --model pointnet --preset quick --points 256 --out runs/try
 
@@ -73,6 +78,14 @@ pub struct ClassifyArgs {
     /// Override the config's seed.
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Use the files' coordinates as they are instead of moving each cloud to the unit sphere
+    /// (sets written by `pam-render clouds --scale-mm`).
+    #[arg(long)]
+    pub keep_scale: bool,
+    /// The axis PointNet's rotation augmentation turns about: 0 = x, 1 = y (ModelNet40),
+    /// 2 = z (the YCB and BOP models).
+    #[arg(long)]
+    pub up_axis: Option<usize>,
     /// Print the config that would run, as JSON, and stop.
     #[arg(long)]
     pub print_config: bool,
@@ -86,6 +99,7 @@ fn open_data(
     args: &ClassifyArgs,
     points: usize,
     seed: u64,
+    normalize: bool,
 ) -> Result<(InMemoryClouds, InMemoryClouds)> {
     if let Some(per_class) = args.synthetic {
         let train = SyntheticShapes {
@@ -101,7 +115,7 @@ fn open_data(
         return Ok((train.build(), test.build()));
     }
     let dir = data_dir(args)?;
-    let (train, test) = CloudSetSplit::open_train_test(dir, points, seed)?;
+    let (train, test) = CloudSetSplit::open_train_test(dir, points, seed, normalize)?;
     eprintln!(
         "reading {} clouds of {}",
         train.len() + test.len(),
@@ -155,6 +169,12 @@ pub fn run(args: ClassifyArgs) -> Result<()> {
     if let Some(s) = args.seed {
         config.seed = s;
     }
+    if args.keep_scale {
+        config.normalize = false;
+    }
+    if let Some(axis) = args.up_axis {
+        config.augment.up_axis = axis;
+    }
     if args.print_config {
         println!(
             "{}",
@@ -162,7 +182,7 @@ pub fn run(args: ClassifyArgs) -> Result<()> {
         );
         return Ok(());
     }
-    let (train, test) = open_data(&args, config.points, config.seed)?;
+    let (train, test) = open_data(&args, config.points, config.seed, config.normalize)?;
     eprintln!(
         "{} training and {} test clouds of {} classes, {} points each",
         train.len(),

@@ -5,7 +5,7 @@
 //! - [`labels`]: per-pixel class labels from a frame's visible masks;
 //! - [`data`]: frames, samples, augmentation, epoch order, input tensors;
 //! - [`loss`]: mean per-pixel cross-entropy;
-//! - [`iou`]: confusion matrix, pixel accuracy, per-class and mean IoU;
+//! - the confusion matrix, pixel accuracy and IoU are [`crate::scores`];
 //! - [`trainer`]: the network and its optimiser, steps, validation, checkpoints;
 //! - [`run`]: the whole run (epochs, metrics, resume, best network);
 //! - [`export`]: `best/` and merging it into a pam-infer weights folder;
@@ -18,7 +18,6 @@
 pub mod config;
 pub mod data;
 pub mod export;
-pub mod iou;
 pub mod labels;
 pub mod loss;
 pub mod run;

@@ -21,12 +21,12 @@ use super::data::{
     validation_subset,
 };
 use super::export::{SEG_EXPORT_FORMAT, SegExport, write_export};
-use super::iou::Confusion;
 use super::labels::ClassMap;
 use super::summary::SegRunSummary;
 use super::trainer::{Evaluation, SegTrainer, StepStats, evaluate};
 use crate::error::{Result, TrainError};
 use crate::run_dir::{CONFIG_FILE, RunDir};
+use crate::scores::Confusion;
 
 /// The run folder's `best/`.
 pub const BEST_DIR: &str = "best";
@@ -171,8 +171,8 @@ pub fn run_seg_training_on(
             let rate = (first + chunk.len()) as f64 / started.elapsed().as_secs_f64();
             bar.set_message(format!(
                 "CE {:.4}  acc {:.3}  {rate:.2} img/s",
-                stats.mean_ce(),
-                stats.pixel_accuracy()
+                stats.mean_loss(),
+                stats.accuracy()
             ));
         }
         let train_seconds = started.elapsed().as_secs_f64();
@@ -183,21 +183,21 @@ pub fn run_seg_training_on(
         let val_ce = eval.mean_ce();
         // A diverged epoch is not checkpointed (the state could not even be written as
         // JSON); the previous checkpoint stays the one to resume from.
-        if !(stats.mean_ce().is_finite() && val_ce.is_finite()) {
+        if !(stats.mean_loss().is_finite() && val_ce.is_finite()) {
             return Err(TrainError::Invalid(format!(
                 "segmentation epoch {epoch}: the cross-entropy is not finite (training {}, \
                  validation {val_ce}); the run diverged, try a lower learning_rate",
-                stats.mean_ce()
+                stats.mean_loss()
             )));
         }
         let best = state.best_val_ce.is_none_or(|b| val_ce < b);
         let c = &eval.confusion;
         let metrics = SegEpochMetrics {
             epoch,
-            train_ce: stats.mean_ce(),
-            train_pixel_accuracy: stats.pixel_accuracy(),
+            train_ce: stats.mean_loss(),
+            train_pixel_accuracy: stats.accuracy(),
             val_ce,
-            val_pixel_accuracy: c.pixel_accuracy(),
+            val_pixel_accuracy: c.overall_accuracy(),
             val_mean_iou: c.mean_iou(),
             val_mean_object_iou: c.mean_object_iou(),
             val_iou: c.per_class_iou(),

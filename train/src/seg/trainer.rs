@@ -11,57 +11,15 @@ use pam_infer::weights::native::{SEGMENTATION_FILE, load_module, save_module};
 
 use super::config::SegTrainingConfig;
 use super::data::{SegSample, to_batches};
-use super::iou::Confusion;
 use super::loss::cross_entropy_sum;
 use crate::error::{Result, TrainError};
 use crate::param_ids::with_path_ids;
+pub use crate::scores::{Confusion, Evaluation, StepStats};
 
 /// The salt of the network's parameter ids (see [`with_path_ids`]).
 pub const SEGMENTATION_SALT: &str = "segmentation";
 /// The optimiser's state in a checkpoint folder (burnpack).
 pub const OPTIMIZER_FILE: &str = "optimizer.bpk";
-
-/// Cross-entropy and pixel counts of one step or one pass.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct StepStats {
-    /// Sum of the per-pixel cross-entropy (nats).
-    pub ce_sum: f64,
-    pub pixels: u64,
-    /// Pixels whose highest logit is their label.
-    pub correct: u64,
-}
-
-impl StepStats {
-    pub fn add(&mut self, other: StepStats) {
-        self.ce_sum += other.ce_sum;
-        self.pixels += other.pixels;
-        self.correct += other.correct;
-    }
-
-    /// Mean cross-entropy per pixel (NaN before any pixel).
-    pub fn mean_ce(&self) -> f64 {
-        self.ce_sum / self.pixels as f64
-    }
-
-    /// Fraction of pixels right (NaN before any pixel).
-    pub fn pixel_accuracy(&self) -> f64 {
-        self.correct as f64 / self.pixels as f64
-    }
-}
-
-/// A validation pass: the mean cross-entropy and the confusion matrix.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Evaluation {
-    pub ce_sum: f64,
-    pub confusion: Confusion,
-}
-
-impl Evaluation {
-    /// Mean cross-entropy per pixel (NaN before any pixel).
-    pub fn mean_ce(&self) -> f64 {
-        self.ce_sum / self.confusion.total() as f64
-    }
-}
 
 /// The network being trained and its Adam state.
 pub struct SegTrainer {
@@ -167,8 +125,8 @@ impl SegTrainer {
         let model = self.model.clone();
         self.model = self.optim.step(self.config.learning_rate, model, grads);
         StepStats {
-            ce_sum: mean * pixels as f64,
-            pixels: pixels as u64,
+            loss_sum: mean * pixels as f64,
+            samples: pixels as u64,
             correct,
         }
     }
@@ -216,7 +174,7 @@ pub fn evaluate(
             let truth: Vec<i64> = b.labels.clone().into_data().iter::<i64>().collect();
             ce_sum += f64::from(cross_entropy_sum(logits.clone(), b.labels).into_scalar::<f32>());
             let predicted: Vec<i64> = logits.argmax(1).into_data().iter::<i64>().collect();
-            confusion.add(&truth, &predicted);
+            confusion.add_all(&truth, &predicted);
         }
     }
     Evaluation { ce_sum, confusion }

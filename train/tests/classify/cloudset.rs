@@ -33,7 +33,7 @@ fn write_set(root: &std::path::Path) {
 fn a_written_set_reads_back_by_split_and_trains() {
     let data = tempfile::tempdir().unwrap();
     write_set(data.path());
-    let (train, test) = CloudSetSplit::open_train_test(data.path(), 64, 0).unwrap();
+    let (train, test) = CloudSetSplit::open_train_test(data.path(), 64, 0, true).unwrap();
     assert_eq!((train.len(), test.len()), (12, 6));
     assert_eq!(train.class_names(), SHAPES.map(String::from).as_slice());
     let mut per_class = [0; 3];
@@ -64,4 +64,25 @@ fn a_written_set_reads_back_by_split_and_trains() {
     .unwrap();
     assert_eq!(summary.epochs.len(), 1);
     assert_eq!(summary.epochs[0].clouds, 12, "3 whole batches of 4");
+}
+
+#[test]
+fn keeping_the_scale_reads_the_files_coordinates() {
+    let data = tempfile::tempdir().unwrap();
+    write_set(data.path());
+    let (kept, _) = CloudSetSplit::open_train_test(data.path(), 80, 0, false).unwrap();
+    let (normalised, _) = CloudSetSplit::open_train_test(data.path(), 80, 0, true).unwrap();
+    let set = scenes::clouds::ClassCloudSet::open(data.path()).unwrap();
+    let raw = scenes::clouds::CloudOptions {
+        points: 80,
+        normalize: false,
+        ..Default::default()
+    };
+    let first_train = set.split_indices(Split::Train)[0];
+    let file = set.load(first_train, &raw).unwrap();
+    let (points, _) = kept.cloud(0).unwrap();
+    let want: Vec<[f32; 3]> = file.points.iter().map(|p| p.to_array()).collect();
+    assert_eq!(points, want, "the file's points, untouched");
+    let (unit, _) = normalised.cloud(0).unwrap();
+    assert_ne!(unit, want);
 }

@@ -70,11 +70,12 @@ fn quick_shortens_the_run_and_keeps_the_rest() {
     let full = ClassifyTrainingConfig::pointnet(10, true);
     let quick =
         ClassifyTrainingConfig::preset(ClassifierKind::PointNet, "quick", true, 10).unwrap();
-    assert_eq!(quick.epochs, 12);
+    assert_eq!((quick.epochs, quick.points), (12, 512));
     assert!(close(quick.learning_rate(5), 7e-4));
     assert_eq!(
         ClassifyTrainingConfig {
             epochs: 250,
+            points: 1024,
             schedule: full.schedule.clone(),
             ..quick.clone()
         },

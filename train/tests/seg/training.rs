@@ -47,10 +47,10 @@ fn a_few_dozen_steps_fit_one_frame() {
     let mut first = None;
     for _ in 0..80 {
         let stats = trainer.step(std::slice::from_ref(&sample));
-        first.get_or_insert(stats.mean_ce());
+        first.get_or_insert(stats.mean_loss());
     }
     let after = trainer.evaluate(std::slice::from_ref(&sample));
-    let accuracy = after.confusion.pixel_accuracy().unwrap();
+    let accuracy = after.confusion.overall_accuracy().unwrap();
     assert!(
         accuracy > background + 0.2,
         "pixel accuracy {accuracy} after 80 steps; all-background scores {background}"

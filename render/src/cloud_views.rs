@@ -13,7 +13,8 @@
 //! y down, z forward). Two options make the set closer to ModelNet40, whose shapes are aligned
 //! and whose sizes differ: [`ViewFrame::Object`] writes the points in the object's own frame
 //! (the view decides only which side is seen), and [`ViewScale::FixedMm`] divides by a fixed
-//! length instead of the cloud's own radius, so a can stays smaller than a cracker box. Views `0..n_train` of every object are the train split, the rest test.
+//! length instead of the cloud's own radius, so a can stays smaller than a cracker box.
+//! Views `0..n_train` of every object are the train split, the rest test.
 //! The set is written in the `modelnet40_normal_resampled` layout
 //! ([`scenes::clouds::writer`]), items named `<object>_<view + 1, 4 digits>`.
 //!
@@ -54,8 +55,8 @@ pub mod purpose {
     pub const ORDER: u64 = 113;
 }
 
-/// The axes a view's cloud is written in.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+/// The axes a view's cloud is written in (`--frame camera|object`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
 pub enum ViewFrame {
     /// The camera's (x right, y down, z forward): every view is in a random orientation.
     #[default]
@@ -157,7 +158,7 @@ impl CloudViewsConfig {
         if let ViewScale::FixedMm(mm) = self.scale
             && !(mm > 0.0 && mm.is_finite())
         {
-            return bad(format!("scale {mm} mm: expected a positive length"));
+            return bad(format!("--scale-mm {mm}: expected a positive length in mm"));
         }
         if !(0.0..=1.0).contains(&self.train_fraction) {
             return bad(format!(
@@ -178,8 +179,7 @@ pub struct ViewCloud {
     /// Pixels where the object's surface was hit.
     pub visible_pixels: usize,
     /// The cloud as written and the map back to mm in [`CloudViewsConfig::frame`]'s axes;
-    /// `None` when fewer than
-    /// `min_pixels` pixels were visible.
+    /// `None` when fewer than `min_pixels` pixels were visible.
     pub canonical: Option<(PointCloud, Normalisation)>,
 }
 

@@ -42,7 +42,7 @@ Examples:
 
   # ModelNet-like: the points in each model's own axes and sizes kept (divided by 100 mm,
   # read them with pam-train classify --keep-scale)
-  pam-render clouds --models ../shared/meshes/ycbv --out datasets/ycbv_aligned \
+  pam-render clouds --models ../shared/meshes/ycbv --out datasets/ycbv_aligned \\
                     --frame object --scale-mm 100
 
   # two objects only, by name or BOP id, for a quick look
@@ -176,8 +176,8 @@ struct CloudsArgs {
     seed: u64,
     /// The axes the points are written in: `camera` (each view in a random orientation) or
     /// `object` (the model's own axes, aligned as ModelNet40's shapes are).
-    #[arg(long, default_value = "camera", value_parser = ["camera", "object"])]
-    frame: String,
+    #[arg(long, value_enum, default_value_t = ViewFrame::Camera)]
+    frame: ViewFrame,
     /// Divide the centred points by this length in mm instead of the cloud's own radius, so
     /// the clouds keep their sizes (e.g. 100).
     #[arg(long)]
@@ -281,11 +281,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 points: a.points,
                 seed: a.seed,
                 min_pixels: a.min_pixels,
-                frame: if a.frame == "object" {
-                    ViewFrame::Object
-                } else {
-                    ViewFrame::Camera
-                },
+                frame: a.frame,
                 scale: a.scale_mm.map_or(ViewScale::UnitSphere, ViewScale::FixedMm),
                 progress: true,
                 ..Default::default()

@@ -252,7 +252,7 @@ fn small_views_are_padded_by_repetition_or_skipped() {
     assert_eq!(counts.len(), visible);
     let least = 1024 / visible;
     assert!(counts.values().all(|&c| c == least || c == least + 1));
-    let first: BTreeMap<&str, usize> = lines[..visible].iter().map(|l| (*l, 0)).collect();
+    let first: std::collections::BTreeSet<&str> = lines[..visible].iter().copied().collect();
     assert!(
         first.len() < visible,
         "the first {visible} lines are all distinct"

@@ -86,20 +86,22 @@ impl PointCloud {
         } else {
             1.0
         };
-        for p in &mut self.points {
-            *p = ((p.as_dvec3() - centre) / scale).as_vec3();
-        }
-        Normalisation { centre, scale }
+        self.apply(Normalisation { centre, scale })
     }
 
     /// Moves the centroid to the origin and divides by a fixed `scale` (in the cloud's unit),
     /// keeping the cloud's size: clouds of small and large objects stay small and large.
     pub fn normalize_fixed_scale(&mut self, scale: f64) -> Normalisation {
         let centre = self.centroid();
+        self.apply(Normalisation { centre, scale })
+    }
+
+    /// `p' = (p - centre) / scale` for every point; returns `n`.
+    fn apply(&mut self, n: Normalisation) -> Normalisation {
         for p in &mut self.points {
-            *p = ((p.as_dvec3() - centre) / scale).as_vec3();
+            *p = ((p.as_dvec3() - n.centre) / n.scale).as_vec3();
         }
-        Normalisation { centre, scale }
+        n
     }
 
     /// Drops the normals (a cloud read with them, used without).

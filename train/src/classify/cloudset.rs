@@ -3,8 +3,8 @@
 //!
 //! Clouds come from [`ClassCloudSet::load`] with the run's points and seed: mesh surfaces are
 //! sampled once per (seed, item) and normalised to the unit sphere unless the run keeps the
-//! file's scale; the same item
-//! gives the same cloud in every epoch (augmentation then varies it).
+//! file's scale; the same item gives the same cloud in every epoch (augmentation then varies
+//! it).
 
 use std::path::Path;
 use std::sync::Arc;

@@ -25,7 +25,6 @@ pub mod summary;
 pub mod synthetic;
 pub mod trainer;
 
-pub use crate::scores::Confusion;
 pub use bench::{ClassifyBenchConfig, ClassifyBenchReport, ClassifyBenchRow, run_classify_bench};
 pub use cloudset::CloudSetSplit;
 pub use config::{

@@ -22,10 +22,11 @@ use super::data::{
     AugmentAt, ClassSamples, DEVICE_TAG, INIT_TAG, epoch_order, load_batch, train_batches,
 };
 use super::summary::ClassifyRunSummary;
-use super::trainer::{CLASSIFIER_FILE, ClassifyTrainer, StepStats};
+use super::trainer::{CLASSIFIER_FILE, ClassifyTrainer};
 use crate::data::seeds::derive_seed;
 use crate::error::{Result, TrainError};
 use crate::run_dir::{CONFIG_FILE, RunDir, STATE_FILE};
+use crate::scores::StepStats;
 
 /// The run folder's `best/`.
 pub const BEST_DIR: &str = "best";

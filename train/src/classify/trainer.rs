@@ -16,7 +16,7 @@ use super::data::{ClassSamples, CloudBatch, load_batch};
 use super::loss::smoothed_cross_entropy;
 use crate::error::{Result, TrainError};
 use crate::param_ids::with_path_ids;
-pub use crate::scores::{Confusion, Evaluation, StepStats};
+use crate::scores::{Confusion, Evaluation, StepStats};
 
 /// The salt of the network's parameter ids (see [`with_path_ids`]).
 pub const CLASSIFIER_SALT: &str = "classifier";

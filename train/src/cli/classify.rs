@@ -26,7 +26,7 @@ Examples:
 
   # rendered YCB-Video views in the models' axes with their sizes kept
   # (pam-render clouds --frame object --scale-mm 100); the YCB models stand on z
-  pam-train classify --data datasets/ycbv_aligned --model pointnet --pam --preset quick \
+  pam-train classify --data datasets/ycbv_aligned --model pointnet --pam --preset quick \\
             --keep-scale --up-axis 2 --out runs/ycbv-pointnet-pam
 
   # no data set: spheres, cubes and cylinders, to try the pipeline in a minute

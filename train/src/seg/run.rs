@@ -23,10 +23,10 @@ use super::data::{
 use super::export::{SEG_EXPORT_FORMAT, SegExport, write_export};
 use super::labels::ClassMap;
 use super::summary::SegRunSummary;
-use super::trainer::{Evaluation, SegTrainer, StepStats, evaluate};
+use super::trainer::{SegTrainer, evaluate};
 use crate::error::{Result, TrainError};
 use crate::run_dir::{CONFIG_FILE, RunDir};
-use crate::scores::Confusion;
+use crate::scores::{Confusion, Evaluation, StepStats};
 
 /// The run folder's `best/`.
 pub const BEST_DIR: &str = "best";

@@ -14,7 +14,7 @@ use super::data::{SegSample, to_batches};
 use super::loss::cross_entropy_sum;
 use crate::error::{Result, TrainError};
 use crate::param_ids::with_path_ids;
-pub use crate::scores::{Confusion, Evaluation, StepStats};
+use crate::scores::{Confusion, Evaluation, StepStats};
 
 /// The salt of the network's parameter ids (see [`with_path_ids`]).
 pub const SEGMENTATION_SALT: &str = "segmentation";

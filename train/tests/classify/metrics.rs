@@ -1,6 +1,6 @@
 //! Overall and class-mean accuracy on confusion cases computed by hand.
 
-use pam_train::classify::Confusion;
+use pam_train::scores::Confusion;
 
 #[test]
 fn accuracies_of_a_hand_counted_confusion() {

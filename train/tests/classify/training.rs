@@ -2,8 +2,8 @@
 
 use burn::prelude::*;
 use pam_train::classify::data::{AugmentAt, epoch_order, load_batch, train_batches};
-use pam_train::classify::trainer::StepStats;
 use pam_train::classify::{ClassifyAugmentConfig, ClassifyTrainer, SyntheticShapes};
+use pam_train::scores::StepStats;
 
 use crate::common::{device_rng_turn, tiny_pointnet};
 

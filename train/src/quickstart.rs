@@ -50,7 +50,8 @@ impl Quickstart {
     pub fn new(out: PathBuf) -> Self {
         Quickstart {
             out,
-            objects: vec![1, 2, 3],
+            // The mug, the clamp and the drill: their shapes fix their rotations.
+            objects: vec![5, 7, 8],
             train_scenes: 60,
             test_scenes: 6,
             views_per_scene: 5,
@@ -118,6 +119,9 @@ fn preset(q: &Quickstart, views: u32) -> Result<Preset> {
     let mut preset = Preset::builtin("builtin").expect("the builtin preset ships");
     preset.objects.select = q.objects.iter().map(|&id| ObjectRef::Id(id)).collect();
     preset.camera.views_per_scene = views;
+    // Standing on their bases, as in LineMod's and YCB-Video's scenes (and the acceptance run,
+    // docs/train.md).
+    preset.scene.upright = true;
     if let Some(size) = q.image_size {
         preset.render.image_size_px = Some(size);
     }

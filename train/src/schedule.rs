@@ -1,5 +1,6 @@
 //! DenseFusion's schedule (design §5): the learning rate and the confidence weight `w` decay
-//! once when the best validation distance first falls below `decay_margin`, and training moves
+//! once when the best validation distance first falls below `decay_margin` (or, for runs too
+//! short to reach it, after a given epoch), and training moves
 //! from the estimator to the refiner once it first falls below `refine_margin`.
 //!
 //! The state is plain data, saved with every checkpoint, so a resumed run takes the same
@@ -21,6 +22,8 @@ pub enum Phase {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ScheduleRule {
     pub decay_margin_m: f64,
+    /// Decay after this epoch (1-based) at the latest, margin reached or not.
+    pub decay_after_epoch: Option<usize>,
     pub refine_margin_m: f64,
     pub lr_rate: f64,
     pub w_rate: f64,
@@ -64,16 +67,17 @@ impl Schedule {
         }
     }
 
-    /// Takes one epoch's mean validation distance (metres), in DenseFusion's order: the best
-    /// model is updated, then the decay is checked, then the refine start.
-    pub fn observe(&mut self, distance_m: f64, rule: &ScheduleRule) -> Transition {
+    /// Takes epoch `epoch`'s (1-based) mean validation distance (metres), in DenseFusion's
+    /// order: the best model is updated, then the decay is checked, then the refine start.
+    pub fn observe(&mut self, distance_m: f64, epoch: usize, rule: &ScheduleRule) -> Transition {
         let mut t = Transition::default();
         if distance_m.is_finite() && self.best_distance_m.is_none_or(|b| distance_m <= b) {
             self.best_distance_m = Some(distance_m);
             t.improved = true;
         }
         let best = self.best_distance_m.unwrap_or(f64::INFINITY);
-        if best < rule.decay_margin_m && !self.decayed {
+        let due = rule.decay_after_epoch.is_some_and(|e| epoch >= e);
+        if (best < rule.decay_margin_m || due) && !self.decayed {
             self.decayed = true;
             self.learning_rate *= rule.lr_rate;
             self.w *= rule.w_rate;
@@ -93,6 +97,7 @@ mod tests {
 
     const RULE: ScheduleRule = ScheduleRule {
         decay_margin_m: 0.016,
+        decay_after_epoch: None,
         refine_margin_m: 0.013,
         lr_rate: 0.3,
         w_rate: 0.3,
@@ -103,33 +108,33 @@ mod tests {
     fn decays_once_then_refines() {
         let mut s = Schedule::new(1e-4, 0.015);
         assert_eq!(
-            s.observe(0.05, &RULE),
+            s.observe(0.05, 1, &RULE),
             Transition {
                 improved: true,
                 ..Default::default()
             }
         );
         // A worse epoch changes nothing.
-        assert_eq!(s.observe(0.06, &RULE), Transition::default());
+        assert_eq!(s.observe(0.06, 1, &RULE), Transition::default());
         assert_eq!(s.best_distance_m, Some(0.05));
-        let t = s.observe(0.015, &RULE);
+        let t = s.observe(0.015, 1, &RULE);
         assert!(t.improved && t.decayed && !t.started_refining);
         assert!((s.learning_rate - 3e-5).abs() < 1e-15);
         assert!((s.w - 0.0045).abs() < 1e-15);
         // Below the decay margin again: no second decay.
-        let t = s.observe(0.0145, &RULE);
+        let t = s.observe(0.0145, 1, &RULE);
         assert!(t.improved && !t.decayed);
         assert!((s.learning_rate - 3e-5).abs() < 1e-15);
-        let t = s.observe(0.0129, &RULE);
+        let t = s.observe(0.0129, 1, &RULE);
         assert!(t.started_refining);
         assert_eq!(s.phase, Phase::Refiner);
-        assert!(!s.observe(0.001, &RULE).started_refining);
+        assert!(!s.observe(0.001, 1, &RULE).started_refining);
     }
 
     #[test]
     fn one_epoch_below_both_margins_decays_and_refines() {
         let mut s = Schedule::new(1e-4, 0.015);
-        let t = s.observe(0.01, &RULE);
+        let t = s.observe(0.01, 1, &RULE);
         assert!(t.improved && t.decayed && t.started_refining);
     }
 
@@ -140,15 +145,30 @@ mod tests {
             ..RULE
         };
         let mut s = Schedule::new(1e-4, 0.015);
-        s.observe(0.001, &rule);
+        s.observe(0.001, 1, &rule);
         assert_eq!(s.phase, Phase::Estimator);
         assert!(s.decayed);
     }
 
     #[test]
+    fn a_decay_epoch_decays_once_without_the_margin() {
+        let rule = ScheduleRule {
+            decay_after_epoch: Some(3),
+            ..RULE
+        };
+        let mut s = Schedule::new(1e-3, 0.015);
+        assert!(!s.observe(0.06, 2, &rule).decayed);
+        let t = s.observe(0.05, 3, &rule);
+        assert!(t.decayed && !t.started_refining);
+        assert!((s.learning_rate - 3e-4).abs() < 1e-15);
+        assert!(!s.observe(0.04, 4, &rule).decayed);
+        assert!((s.learning_rate - 3e-4).abs() < 1e-15);
+    }
+
+    #[test]
     fn non_finite_distance_is_never_best() {
         let mut s = Schedule::new(1e-4, 0.015);
-        assert!(!s.observe(f64::NAN, &RULE).improved);
+        assert!(!s.observe(f64::NAN, 1, &RULE).improved);
         assert_eq!(s.best_distance_m, None);
     }
 }

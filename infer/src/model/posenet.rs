@@ -37,6 +37,24 @@ pub struct PoseNetConfig {
     /// the scaled pixel it falls in.
     #[config(default = 1.0)]
     pub crop_scale: f64,
+    /// Feed the point branch the cloud minus its centroid (the hypotheses stay `p_i + t_i` in
+    /// the camera frame). DenseFusion feeds the raw camera-frame cloud (`false`); centring
+    /// makes the features independent of where the object stands, which the short CPU runs
+    /// need (docs/train.md).
+    #[config(default = false)]
+    pub centre_points: bool,
+    /// Factor on the point branch's input coordinates (1.0: metres, as DenseFusion). A cloud
+    /// 0.1 m across gives the first layer inputs ten times smaller than the colour
+    /// embedding's; a larger factor lets a short run use the geometry without waiting for
+    /// Adam to grow the first layer's weights.
+    #[config(default = 1.0)]
+    pub point_input_scale: f64,
+    /// The translation head predicts each hypothesis relative to the cloud's centroid `p̄`
+    /// instead of to its own point: `t_i = head_i - (p_i - p̄)`, so `p_i + t_i = p̄ + head_i`.
+    /// DenseFusion's `false` makes the head learn to cancel `p_i` through its ReLU layers
+    /// before it can place the object, which a short run does not have time for.
+    #[config(default = false)]
+    pub offsets_from_centroid: bool,
 }
 
 impl PoseNetConfig {
@@ -79,6 +97,12 @@ impl PoseNetConfig {
                 "crop_scale {}: expected one of 0.2, 0.4, 0.6, 0.8, 1.0 (crops are multiples of 40 \
                  pixels, the encoder needs multiples of 8)",
                 self.crop_scale
+            ));
+        }
+        if !(self.point_input_scale > 0.0 && self.point_input_scale.is_finite()) {
+            return Err(format!(
+                "point_input_scale {}: expected a finite factor > 0",
+                self.point_input_scale
             ));
         }
         if self.pam.reduction == 0 {
@@ -141,6 +165,9 @@ impl PoseNetConfig {
             head_t: head(3),
             head_c: head(1),
             num_objects: self.num_objects,
+            centre_points: self.centre_points,
+            point_input_scale: self.point_input_scale,
+            offsets_from_centroid: self.offsets_from_centroid,
         }
     }
 }
@@ -219,6 +246,12 @@ pub struct PoseNet {
     pub head_t: Head,
     pub head_c: Head,
     pub num_objects: usize,
+    /// See [`PoseNetConfig::centre_points`].
+    pub centre_points: bool,
+    /// See [`PoseNetConfig::point_input_scale`].
+    pub point_input_scale: f64,
+    /// See [`PoseNetConfig::offsets_from_centroid`].
+    pub offsets_from_centroid: bool,
 }
 
 /// `x [B, K * per, N]` -> the rows of object `obj[b]`, transposed to `[B, N, per]`.
@@ -247,11 +280,27 @@ impl PoseNet {
     /// The point part: `points [B, N, 3]` (metres, camera frame), `emb [B, E, N]`,
     /// `obj [B]` (class index) -> per-point predictions.
     pub fn estimate(&self, points: Tensor<3>, emb: Tensor<3>, obj: Tensor<1, Int>) -> PoseOutput {
-        let x = self.feat.forward(points.swap_dims(1, 2), emb.clone());
+        let centred = (self.centre_points || self.offsets_from_centroid)
+            .then(|| points.clone() - points.clone().mean_dim(1));
+        let input = match (&centred, self.centre_points) {
+            (Some(c), true) => c.clone(),
+            _ => points,
+        };
+        let input = if self.point_input_scale == 1.0 {
+            input
+        } else {
+            input * self.point_input_scale
+        };
+        let x = self.feat.forward(input.swap_dims(1, 2), emb.clone());
         let k = self.num_objects;
+        let translation = select_object(self.head_t.forward(x.clone()), obj.clone(), k);
+        let translation = match centred {
+            Some(c) if self.offsets_from_centroid => translation - c,
+            _ => translation,
+        };
         PoseOutput {
             rotation: select_object(self.head_r.forward(x.clone()), obj.clone(), k),
-            translation: select_object(self.head_t.forward(x.clone()), obj.clone(), k),
+            translation,
             confidence: select_object(sigmoid(self.head_c.forward(x)), obj, k),
             embedding: emb.detach(),
         }

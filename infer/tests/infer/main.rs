@@ -21,4 +21,5 @@ mod overlay;
 mod params;
 mod pipeline;
 mod pipeline_input;
+mod point_input;
 mod segnet;

@@ -28,6 +28,10 @@ pub struct PoseTrainingConfig {
     /// The same while the refiner trains (each sample gives `refine_iterations` backwards).
     #[config(default = 4)]
     pub refine_accumulation: usize,
+    /// Weight of pam's auxiliary translation term (`loss::centroid_loss`) added to the
+    /// estimator loss; 0 is DenseFusion's loss.
+    #[config(default = 0.0)]
+    pub centroid_loss_weight: f64,
     /// The confidence regulariser w at the start.
     #[config(default = 0.015)]
     pub w: f64,
@@ -38,6 +42,10 @@ pub struct PoseTrainingConfig {
     /// Mean validation distance (metres) below which lr and w decay once.
     #[config(default = 0.016)]
     pub decay_margin_m: f64,
+    /// Decay lr and w after this epoch at the latest, margin reached or not (`None`:
+    /// DenseFusion's margin only). Short runs that never reach the margin end at the lower
+    /// rate.
+    pub decay_after_epoch: Option<usize>,
     /// Mean validation distance (metres) below which the refiner starts training.
     #[config(default = 0.013)]
     pub refine_margin_m: f64,
@@ -94,12 +102,16 @@ impl PoseTrainingConfig {
                         .with_refine_model_points(Some(2600)),
                 )
             }
-            // A CPU run of under an hour (12,000 samples at ~4.5 samples/s): infer's CPU-sized
-            // network, a faster learning rate, an Adam step every 2 samples (better than every
-            // 8 at this budget: 114 against 120 mm after 1,600 samples, docs/train.md) and no
-            // refiner (its margins are not reached in that time).
+            // A CPU run of about an hour (20,000 samples: two runs side by side on a 2-core
+            // CPU, one thread each, at ~5.8 and ~6.7 samples/s; about 45 minutes alone):
+            // infer's CPU-sized network fed the centred cloud x30, pam's centroid term beside
+            // DenseFusion's loss (docs/train.md: 59 against 75 mm after 2,000 samples), a faster
+            // learning rate, an Adam step every 2 samples, the last 2 epochs at 0.3x the rate,
+            // and no refiner (its margins are not reached in that time).
             "quick" => {
-                let estimator = PoseNetConfig::cpu(500, num_objects);
+                let estimator = PoseNetConfig::cpu(500, num_objects)
+                    .with_centre_points(true)
+                    .with_point_input_scale(30.0);
                 let refiner = estimator.matching_refiner();
                 Some(
                     PoseTrainingConfig::new(
@@ -119,8 +131,10 @@ impl PoseTrainingConfig {
                         },
                     )
                     .with_learning_rate(3e-4)
+                    .with_centroid_loss_weight(1.0)
                     .with_accumulation(2)
-                    .with_epochs(6)
+                    .with_epochs(10)
+                    .with_decay_after_epoch(Some(8))
                     .with_max_samples_per_epoch(Some(2000))
                     .with_train_refiner(false)
                     .with_max_val_samples(Some(200)),
@@ -140,6 +154,7 @@ impl PoseTrainingConfig {
     pub fn schedule_rule(&self) -> ScheduleRule {
         ScheduleRule {
             decay_margin_m: self.decay_margin_m,
+            decay_after_epoch: self.decay_after_epoch,
             refine_margin_m: self.refine_margin_m,
             lr_rate: self.lr_rate,
             w_rate: self.w_rate,
@@ -170,6 +185,12 @@ impl PoseTrainingConfig {
             return Err(format!(
                 "samples.num_points {}: must equal estimator.num_points {}",
                 self.samples.num_points, self.estimator.num_points
+            ));
+        }
+        if !(self.centroid_loss_weight >= 0.0 && self.centroid_loss_weight.is_finite()) {
+            return Err(format!(
+                "centroid_loss_weight {}: expected a finite weight >= 0",
+                self.centroid_loss_weight
             ));
         }
         if self.accumulation == 0 || self.refine_accumulation == 0 {

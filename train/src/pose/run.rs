@@ -180,7 +180,7 @@ pub fn run_pose_training(
             config.max_val_samples,
             progress,
         )?;
-        let transition = trainer.observe(val_distance_m);
+        let transition = trainer.observe(val_distance_m, epoch);
         let schedule = trainer.schedule().clone();
         let metrics = EpochMetrics {
             epoch,

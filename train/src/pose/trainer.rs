@@ -12,7 +12,7 @@ use pam_infer::weights::native::{load_module, save_module};
 use super::config::PoseTrainingConfig;
 use crate::data::PoseSample;
 use crate::error::{Result, TrainError};
-use crate::loss::{estimator_loss, refiner_loss};
+use crate::loss::{centroid_loss, estimator_loss, refiner_loss};
 use crate::param_ids::with_path_ids;
 use crate::schedule::{Phase, Schedule, Transition};
 
@@ -128,6 +128,15 @@ impl PoseTrainer {
         let out = self
             .estimator
             .forward(t.image, t.points.clone(), t.choose, t.class);
+        let weight = self.config.centroid_loss_weight;
+        let aux = (weight > 0.0).then(|| {
+            centroid_loss(
+                &out,
+                t.points.clone(),
+                t.model_points.clone(),
+                t.target.clone(),
+            ) * weight
+        });
         let l = estimator_loss(
             &out,
             t.points,
@@ -136,11 +145,15 @@ impl PoseTrainer {
             self.schedule.w,
             sample.symmetric,
         );
+        let loss = match aux {
+            Some(aux) => l.loss + aux,
+            None => l.loss,
+        };
         let stats = SampleStats {
-            loss: scalar(l.loss.clone()),
+            loss: scalar(loss.clone()),
             distance_m: scalar(l.distance_m),
         };
-        let grads = GradientsParams::from_grads(l.loss.backward(), &self.estimator);
+        let grads = GradientsParams::from_grads(loss.backward(), &self.estimator);
         self.estimator_grads.accumulate(&self.estimator, grads);
         self.pending += 1;
         if self.pending >= self.config.accumulation {
@@ -262,13 +275,13 @@ impl PoseTrainer {
         distance
     }
 
-    /// Feeds an epoch's mean validation distance to the schedule; on a decay or on the start
-    /// of refinement the optimiser is rebuilt (fresh moments), as DenseFusion does.
-    pub fn observe(&mut self, distance_m: f64) -> Transition {
+    /// Feeds epoch `epoch`'s mean validation distance to the schedule; on a decay or on the
+    /// start of refinement the optimiser is rebuilt (fresh moments), as DenseFusion does.
+    pub fn observe(&mut self, distance_m: f64, epoch: usize) -> Transition {
         self.step();
         let t = self
             .schedule
-            .observe(distance_m, &self.config.schedule_rule());
+            .observe(distance_m, epoch, &self.config.schedule_rule());
         if t.decayed || t.started_refining {
             self.optim = adam(&self.config);
             self.estimator_grads = GradientsAccumulator::new();

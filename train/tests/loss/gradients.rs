@@ -59,6 +59,28 @@ fn central(input: &[f32], loss: impl Fn(&[f32]) -> f32) -> Vec<f64> {
         .collect()
 }
 
+/// Central differences of `value` over the sample's rotation, translation and confidence
+/// outputs.
+fn output_differences(sample: &Sample, value: impl Fn(&Sample) -> f32) -> [Vec<f64>; 3] {
+    let over = |field: &[f32], with: &dyn Fn(Vec<f32>) -> Sample| {
+        central(field, |v| value(&with(v.to_vec())))
+    };
+    [
+        over(&sample.rotation, &|rotation| Sample {
+            rotation,
+            ..sample.clone()
+        }),
+        over(&sample.translation, &|translation| Sample {
+            translation,
+            ..sample.clone()
+        }),
+        over(&sample.confidence, &|confidence| Sample {
+            confidence,
+            ..sample.clone()
+        }),
+    ]
+}
+
 /// How far one step moves a predicted point `R(q̂) m + t`: by h for a step in t, and by at most
 /// 2 |m| h / |q| for a step in one component of q (`q m q̄` changes by `δ m q̄ + q m δ̄`, and
 /// the normalisation divides by |q|). Distances to targets change by no more, so the nearest
@@ -137,24 +159,7 @@ fn check_estimator(symmetric: bool) {
 
     let plain = Device::flex();
     let value = |s: &Sample| values(run_estimator(s, W, symmetric, &plain).0.loss)[0];
-    let fd_r = central(&sample.rotation, |v| {
-        value(&Sample {
-            rotation: v.to_vec(),
-            ..sample.clone()
-        })
-    });
-    let fd_t = central(&sample.translation, |v| {
-        value(&Sample {
-            translation: v.to_vec(),
-            ..sample.clone()
-        })
-    });
-    let fd_c = central(&sample.confidence, |v| {
-        value(&Sample {
-            confidence: v.to_vec(),
-            ..sample.clone()
-        })
-    });
+    let [fd_r, fd_t, fd_c] = output_differences(&sample, value);
     compare(&format!("{mode} d/d rotation"), &g_r, &fd_r);
     compare(&format!("{mode} d/d translation"), &g_t, &fd_t);
     compare(&format!("{mode} d/d confidence"), &g_c, &fd_c);
@@ -216,4 +221,44 @@ fn refiner_add_gradients_match_finite_differences() {
 #[test]
 fn refiner_add_s_gradients_match_finite_differences() {
     check_refiner(true);
+}
+
+/// pam's centroid term on the same sample, with its rotation and translation leaves.
+fn run_centroid(sample: &Sample, device: &Device) -> (Tensor<1>, Tensor<3>, Tensor<3>) {
+    let (n, m) = (sample.n, sample.m);
+    let leaf = |data: &[f32], c: usize| {
+        let t = crate::common::tensor(data, [1, n, c], device);
+        if device.is_autodiff() {
+            t.require_grad()
+        } else {
+            t
+        }
+    };
+    let (rotation, translation) = (leaf(&sample.rotation, 4), leaf(&sample.translation, 3));
+    let out = pam_infer::model::PoseOutput {
+        rotation: rotation.clone(),
+        translation: translation.clone(),
+        confidence: Tensor::ones([1, n, 1], device),
+        embedding: Tensor::zeros([1, 1, n], device),
+    };
+    let loss = pam_train::loss::centroid_loss(
+        &out,
+        crate::common::tensor(&sample.points, [1, n, 3], device),
+        crate::common::tensor(&sample.model, [1, m, 3], device),
+        crate::common::tensor(&sample.target, [1, m, 3], device),
+    );
+    (loss, rotation, translation)
+}
+
+#[test]
+fn centroid_term_gradients_match_finite_differences() {
+    let sample = Sample::with_rotation_noise(SEED, 4, 6, 2.0);
+    let (loss, rotation, translation) = run_centroid(&sample, &Device::flex().autodiff());
+    let grads = loss.backward();
+    let g_r = values(rotation.grad(&grads).expect("a rotation gradient"));
+    let g_t = values(translation.grad(&grads).expect("a translation gradient"));
+    let value = |s: &Sample| values(run_centroid(s, &Device::flex()).0)[0];
+    let [fd_r, fd_t, _] = output_differences(&sample, value);
+    compare("centroid d/d rotation", &g_r, &fd_r);
+    compare("centroid d/d translation", &g_t, &fd_t);
 }

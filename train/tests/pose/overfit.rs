@@ -55,7 +55,7 @@ fn one_sample_overfits_below_5_mm() {
         }
         steps += 50;
         after = trainer.validate_sample(&s);
-        trainer.observe(after);
+        trainer.observe(after, steps / 50);
         eprintln!("{steps} steps: {:.1} mm", after * 1000.0);
     }
     assert!(

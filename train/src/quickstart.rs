@@ -24,7 +24,7 @@ use crate::data::{BopSource, Loader, LoaderOptions, ObjectTable, Pastes};
 use crate::error::{Result, TrainError};
 use crate::pose::{PoseRunData, PoseRunSummary, PoseTrainingConfig, run_pose_training};
 
-/// How big the quickstart is. The defaults took 14.5 minutes (11.6 CPU-minutes) on a busy
+/// How big the quickstart is. The defaults took 7 minutes (11 CPU-minutes) on an idle
 /// 2-core VM, release build.
 #[derive(Debug, Clone)]
 pub struct Quickstart {

@@ -17,6 +17,13 @@ pub struct EstimatorLoss {
     /// `mean_i (D_i c_i - w log c_i)`, `[1]`, with a gradient to the rotation, translation and
     /// confidence outputs.
     pub loss: Tensor<1>,
+    /// pam's centroid term (not DenseFusion's; the trainer adds it with
+    /// `centroid_loss_weight`): `mean_i |R_i m̄ + p_i + t_i - ȳ|`, the distance between each
+    /// hypothesis' model centroid and the target's, metres, `[1]`, with a gradient to the
+    /// rotation and translation outputs. ADD's gradient on `t_i` is a mean of unit vectors
+    /// that nearly cancel while the rotation is still wrong; this term's does not. A symmetry
+    /// maps m̄ to itself, so it holds for symmetric objects too.
+    pub centroid_m: Tensor<1>,
     /// D at the most confident point, metres, `[1]`, detached: what DenseFusion reports.
     pub distance_m: Tensor<1>,
     /// The most confident point's index, `[1]` (the first one on ties, as `torch.max`).
@@ -84,6 +91,12 @@ pub fn estimator_loss(
     } else {
         target.clone().unsqueeze_dim(1) // [M, 1, 3], broadcast over the hypotheses
     };
+    // The mean over the model points of R_i m_j + p_i + t_i is R_i m̄ + p_i + t_i.
+    let centroid_m = point_distances(
+        predicted.clone().mean_dim(0).reshape([n, 3]),
+        target.clone().mean_dim(0),
+    )
+    .mean();
     let distances = point_distances(predicted, matched).mean_dim(0).reshape([n]); // D_i
 
     let confidence = out.confidence.clone().reshape([n]);
@@ -98,9 +111,42 @@ pub fn estimator_loss(
     let new_target = (target - t_best).matmul(r_best);
     EstimatorLoss {
         loss,
+        centroid_m,
         distance_m,
         best,
         new_points: new_points.unsqueeze_dim(0),
         new_target: new_target.unsqueeze_dim(0),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_centroid_term_is_the_distance_between_the_centroids() {
+        let dev = Device::default();
+        let rows = |v: &[f32], n: usize| {
+            Tensor::<1>::from_floats(v, &dev)
+                .reshape([1, 1, v.len()])
+                .repeat_dim(1, n)
+        };
+        let model = Tensor::<3>::from_floats([[[0.1, 0.0, 0.0], [0.0, 0.1, 0.0]]], &dev);
+        let points = Tensor::<3>::from_floats([[[0.0, 0.0, 0.5], [0.0, 0.0, 0.7]]], &dev);
+        // Target: the identity pose at (0, 0, 0.6): centroid (0.05, 0.05, 0.6).
+        let target =
+            model.clone() + Tensor::<1>::from_floats([0.0, 0.0, 0.6], &dev).reshape([1, 1, 3]);
+        // A half turn about z moves m̄ to (-0.05, -0.05, 0); offsets 0.1 m along z.
+        let out = PoseOutput {
+            rotation: rows(&[0.0, 0.0, 0.0, 1.0], 2),
+            translation: rows(&[0.0, 0.0, 0.1], 2),
+            confidence: Tensor::ones([1, 2, 1], &dev),
+            embedding: Tensor::zeros([1, 1, 2], &dev),
+        };
+        let l = estimator_loss(&out, points, model, target, 0.015, false);
+        let got = l.centroid_m.into_scalar::<f32>();
+        // Hypotheses' centroids: (-0.05, -0.05, 0.6) and (-0.05, -0.05, 0.8).
+        let expected = (0.02f32.sqrt() + (0.02f32 + 0.04).sqrt()) / 2.0;
+        assert!((got - expected).abs() < 1e-6, "{got} against {expected}");
     }
 }

@@ -2,9 +2,10 @@
 //! accumulates gradients over samples instead of batching them).
 //!
 //! - [`estimator_loss`]: per-point hypotheses scored by ADD (or ADD-S for symmetric objects)
-//!   against the target, weighted by the predicted confidences (`loss.py`).
+//!   against the target, weighted by the predicted confidences (`loss.py`). Its
+//!   [`EstimatorLoss::centroid_m`] is pam's optional translation term for short runs (not
+//!   DenseFusion's).
 //! - [`refiner_loss`]: ADD (or ADD-S) of the refiner's single pose (`loss_refiner.py`).
-//! - [`centroid_loss`]: pam's optional translation term for short runs (not DenseFusion's).
 //!
 //! Both also return the cloud and the target moved into the estimated object frame, detached,
 //! as the next refinement iteration's inputs.
@@ -14,13 +15,11 @@
 //! translations, confidences). Where DenseFusion's formulas differ from a literal reading,
 //! the functions' docs say so.
 
-pub mod centroid;
 pub mod estimator;
 pub mod nearest;
 pub mod refiner;
 pub mod rotation;
 
-pub use centroid::centroid_loss;
 pub use estimator::{EstimatorLoss, estimator_loss};
 pub use refiner::{RefinerLoss, refiner_loss};
 pub use rotation::quaternion_to_matrix;

@@ -28,7 +28,7 @@ pub struct PoseTrainingConfig {
     /// The same while the refiner trains (each sample gives `refine_iterations` backwards).
     #[config(default = 4)]
     pub refine_accumulation: usize,
-    /// Weight of pam's auxiliary translation term (`loss::centroid_loss`) added to the
+    /// Weight of pam's auxiliary translation term (`EstimatorLoss::centroid_m`) added to the
     /// estimator loss; 0 is DenseFusion's loss.
     #[config(default = 0.0)]
     pub centroid_loss_weight: f64,

@@ -12,7 +12,7 @@ use pam_infer::weights::native::{load_module, save_module};
 use super::config::PoseTrainingConfig;
 use crate::data::PoseSample;
 use crate::error::{Result, TrainError};
-use crate::loss::{centroid_loss, estimator_loss, refiner_loss};
+use crate::loss::{estimator_loss, refiner_loss};
 use crate::param_ids::with_path_ids;
 use crate::schedule::{Phase, Schedule, Transition};
 
@@ -128,15 +128,6 @@ impl PoseTrainer {
         let out = self
             .estimator
             .forward(t.image, t.points.clone(), t.choose, t.class);
-        let weight = self.config.centroid_loss_weight;
-        let aux = (weight > 0.0).then(|| {
-            centroid_loss(
-                &out,
-                t.points.clone(),
-                t.model_points.clone(),
-                t.target.clone(),
-            ) * weight
-        });
         let l = estimator_loss(
             &out,
             t.points,
@@ -145,9 +136,11 @@ impl PoseTrainer {
             self.schedule.w,
             sample.symmetric,
         );
-        let loss = match aux {
-            Some(aux) => l.loss + aux,
-            None => l.loss,
+        let weight = self.config.centroid_loss_weight;
+        let loss = if weight > 0.0 {
+            l.loss + l.centroid_m * weight
+        } else {
+            l.loss
         };
         let stats = SampleStats {
             loss: scalar(loss.clone()),

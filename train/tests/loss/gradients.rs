@@ -223,41 +223,19 @@ fn refiner_add_s_gradients_match_finite_differences() {
     check_refiner(true);
 }
 
-/// pam's centroid term on the same sample, with its rotation and translation leaves.
-fn run_centroid(sample: &Sample, device: &Device) -> (Tensor<1>, Tensor<3>, Tensor<3>) {
-    let (n, m) = (sample.n, sample.m);
-    let leaf = |data: &[f32], c: usize| {
-        let t = crate::common::tensor(data, [1, n, c], device);
-        if device.is_autodiff() {
-            t.require_grad()
-        } else {
-            t
-        }
-    };
-    let (rotation, translation) = (leaf(&sample.rotation, 4), leaf(&sample.translation, 3));
-    let out = pam_infer::model::PoseOutput {
-        rotation: rotation.clone(),
-        translation: translation.clone(),
-        confidence: Tensor::ones([1, n, 1], device),
-        embedding: Tensor::zeros([1, 1, n], device),
-    };
-    let loss = pam_train::loss::centroid_loss(
-        &out,
-        crate::common::tensor(&sample.points, [1, n, 3], device),
-        crate::common::tensor(&sample.model, [1, m, 3], device),
-        crate::common::tensor(&sample.target, [1, m, 3], device),
-    );
-    (loss, rotation, translation)
-}
-
 #[test]
 fn centroid_term_gradients_match_finite_differences() {
     let sample = Sample::with_rotation_noise(SEED, 4, 6, 2.0);
-    let (loss, rotation, translation) = run_centroid(&sample, &Device::flex().autodiff());
-    let grads = loss.backward();
-    let g_r = values(rotation.grad(&grads).expect("a rotation gradient"));
-    let g_t = values(translation.grad(&grads).expect("a translation gradient"));
-    let value = |s: &Sample| values(run_centroid(s, &Device::flex()).0)[0];
+    let (loss, leaves) = run_estimator(&sample, W, false, &Device::flex().autodiff());
+    let grads = loss.centroid_m.backward();
+    let g_r = values(leaves.rotation.grad(&grads).expect("a rotation gradient"));
+    let g_t = values(
+        leaves
+            .translation
+            .grad(&grads)
+            .expect("a translation gradient"),
+    );
+    let value = |s: &Sample| values(run_estimator(s, W, false, &Device::flex()).0.centroid_m)[0];
     let [fd_r, fd_t, _] = output_differences(&sample, value);
     compare("centroid d/d rotation", &g_r, &fd_r);
     compare("centroid d/d translation", &g_t, &fd_t);

@@ -193,6 +193,9 @@ impl PoseTrainingConfig {
                 self.centroid_loss_weight
             ));
         }
+        if self.decay_after_epoch == Some(0) {
+            return Err("decay_after_epoch 0: expected an epoch >= 1 (epochs count from 1)".into());
+        }
         if self.accumulation == 0 || self.refine_accumulation == 0 {
             return Err("accumulation, refine_accumulation: expected at least 1".into());
         }
@@ -206,5 +209,27 @@ impl PoseTrainingConfig {
             return Err("epochs, repeat_epoch: expected at least 1".into());
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_quick_preset_is_valid_and_bad_fields_are_named() {
+        let quick = PoseTrainingConfig::preset("quick", 3).unwrap();
+        assert_eq!(quick.validate(), Ok(()));
+        let err = quick
+            .clone()
+            .with_decay_after_epoch(Some(0))
+            .validate()
+            .unwrap_err();
+        assert!(err.contains("decay_after_epoch"), "{err}");
+        let err = quick
+            .with_centroid_loss_weight(-1.0)
+            .validate()
+            .unwrap_err();
+        assert!(err.contains("centroid_loss_weight"), "{err}");
     }
 }

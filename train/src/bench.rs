@@ -53,6 +53,10 @@ pub struct TrainBenchConfig {
     pub num_objects: usize,
     /// Samples whose gradients are summed per Adam step (DenseFusion's batch size, 8).
     pub accumulation: usize,
+    /// Samples per forward pass (`PoseTrainingConfig::batch_size`, all of one crop size here).
+    /// Above 1 the accumulation becomes the smallest multiple of it that is at least
+    /// `accumulation` and twice the batch, so that batches without an Adam step exist.
+    pub batch_size: usize,
     /// Untimed samples first; the default, one accumulation cycle, makes Adam's moments exist.
     pub warmup: usize,
     /// Timed samples without an Adam step (the median is reported). At least one sample with
@@ -78,6 +82,7 @@ impl Default for TrainBenchConfig {
             model_points: 500,
             num_objects: 13,
             accumulation: 8,
+            batch_size: 1,
             warmup: 8,
             repeats: 10,
             split: false,
@@ -115,8 +120,11 @@ pub struct TrainBenchRow {
     pub network_hw: [usize; 2],
     /// `sample_ms + adam_step_ms / accumulation`.
     pub ms_per_sample: f64,
+    /// Samples per forward pass.
+    pub batch_size: usize,
     pub samples_per_second: f64,
-    /// Median of the timed samples without an Adam step.
+    /// Median of the timed samples without an Adam step (of the batches' times over their
+    /// size).
     pub sample_ms: f64,
     pub sample_ms_min: f64,
     pub sample_ms_max: f64,
@@ -142,6 +150,15 @@ pub struct TrainBenchReport {
     pub rows: Vec<TrainBenchRow>,
 }
 
+/// The accumulation a row runs with (see [`TrainBenchConfig::batch_size`]).
+pub fn bench_accumulation(config: &TrainBenchConfig) -> usize {
+    let b = config.batch_size;
+    if b <= 1 {
+        return config.accumulation;
+    }
+    config.accumulation.div_ceil(b).max(2) * b
+}
+
 /// The training config of one row: the size's estimator (PAM or not) and its refiner, samples
 /// without augmentation (the trainer never sees it: the samples are made here).
 pub fn bench_training_config(
@@ -159,7 +176,8 @@ pub fn bench_training_config(
         ..SampleOptions::linemod().without_augmentation()
     };
     let training = PoseTrainingConfig::new("bench".into(), estimator, refiner, samples)
-        .with_accumulation(config.accumulation)
+        .with_accumulation(bench_accumulation(config))
+        .with_batch_size(config.batch_size)
         .with_seed(config.seed);
     match variant {
         PamVariant::Base => training.without_pam(),
@@ -289,9 +307,18 @@ fn median(values: &[f64]) -> f64 {
 
 /// Runs every (size, variant, points) row.
 pub fn run_train_bench(config: &TrainBenchConfig) -> Result<TrainBenchReport> {
-    if config.repeats == 0 || config.accumulation == 0 || config.model_points == 0 {
+    if config.repeats == 0
+        || config.accumulation == 0
+        || config.model_points == 0
+        || config.batch_size == 0
+    {
         return Err(TrainError::Invalid(
-            "bench: repeats, accumulation and model_points: expected at least 1".into(),
+            "bench: repeats, accumulation, batch size and model_points: expected at least 1".into(),
+        ));
+    }
+    if config.split && config.batch_size > 1 {
+        return Err(TrainError::Invalid(
+            "bench: --split times samples one by one; leave out --batch-size".into(),
         ));
     }
     let backend = match (&config.backend, &config.device) {
@@ -322,7 +349,8 @@ pub fn run_train_bench(config: &TrainBenchConfig) -> Result<TrainBenchReport> {
                     true => Some(time_split(&training, &samples, config, &device)?),
                     false => None,
                 };
-                let ms_per_sample = t.sample_ms + t.adam_step_ms / config.accumulation as f64;
+                let accumulation = bench_accumulation(config);
+                let ms_per_sample = t.sample_ms + t.adam_step_ms / accumulation as f64;
                 rows.push(TrainBenchRow {
                     config: size,
                     pam: variant,
@@ -330,12 +358,13 @@ pub fn run_train_bench(config: &TrainBenchConfig) -> Result<TrainBenchReport> {
                     crop: config.crop_hw,
                     network_hw: samples[0].image_hw,
                     ms_per_sample,
+                    batch_size: config.batch_size,
                     samples_per_second: 1e3 / ms_per_sample,
                     sample_ms: t.sample_ms,
                     sample_ms_min: t.sample_ms_min,
                     sample_ms_max: t.sample_ms_max,
                     adam_step_ms: t.adam_step_ms,
-                    accumulation: config.accumulation,
+                    accumulation,
                     timed_samples: t.timed_samples,
                     params: t.params,
                     threads,
@@ -363,27 +392,29 @@ struct TrainerTimes {
     params: usize,
 }
 
-/// The trainer's figure. The trainer steps inside the sample that completes an accumulation
-/// cycle, so those samples are timed apart and the step's cost is their excess.
+/// The trainer's figure. The trainer steps inside the batch that completes an accumulation
+/// cycle, so those batches are timed apart and the step's cost is their excess.
 fn time_trainer(
     training: &PoseTrainingConfig,
     samples: &[PoseSample],
     config: &TrainBenchConfig,
     device: Device,
 ) -> Result<TrainerTimes> {
-    let acc = config.accumulation;
+    let b = training.batch_size;
     let mut trainer = PoseTrainer::new(training.clone(), device)?;
     let params = trainable_params(&trainer.estimator());
     let (mut plain, mut stepped) = (Vec::new(), Vec::new());
     let mut i = 0;
     while plain.len() < config.repeats || stepped.is_empty() {
+        let batch: Vec<PoseSample> = (0..b)
+            .map(|k| samples[(i * b + k) % samples.len()].clone())
+            .collect();
         let start = Instant::now();
-        std::hint::black_box(trainer.train_sample(&samples[i % samples.len()]));
+        std::hint::black_box(trainer.train_batch(&batch));
         sync(trainer.device())?;
         let ms = ms_since(start);
-        if i >= config.warmup {
-            // A fresh trainer steps on samples acc, 2 acc, ... (1-based).
-            if (i + 1) % acc == 0 {
+        if i * b >= config.warmup {
+            if trainer.pending_samples() == 0 {
                 stepped.push(ms);
             } else {
                 plain.push(ms);
@@ -391,13 +422,13 @@ fn time_trainer(
         }
         i += 1;
     }
-    let sample_ms = median(&plain);
+    let per_sample: Vec<f64> = plain.iter().map(|ms| ms / b as f64).collect();
     Ok(TrainerTimes {
-        sample_ms,
-        sample_ms_min: plain.iter().copied().fold(f64::INFINITY, f64::min),
-        sample_ms_max: plain.iter().copied().fold(0.0, f64::max),
-        adam_step_ms: (median(&stepped) - sample_ms).max(0.0),
-        timed_samples: plain.len() + stepped.len(),
+        sample_ms: median(&per_sample),
+        sample_ms_min: per_sample.iter().copied().fold(f64::INFINITY, f64::min),
+        sample_ms_max: per_sample.iter().copied().fold(0.0, f64::max),
+        adam_step_ms: (median(&stepped) - median(&plain)).max(0.0),
+        timed_samples: (plain.len() + stepped.len()) * b,
         params,
     })
 }
@@ -490,12 +521,12 @@ impl TrainBenchReport {
             return format!("backend {}: nothing measured\n", self.backend);
         };
         let mut s = format!(
-            "backend {}, {} threads; one estimator training sample (forward, ADD loss, \
-             backward) plus the Adam step / {}\n\n\
+            "backend {}, {} threads, batches of {}; one estimator training sample (forward, \
+             ADD loss, backward) plus the Adam step / {}\n\n\
              | config | PAM | points | crop (network input) | ms/sample | samples/s | sample \
              (min-max) | Adam step | params |\n\
              |---|---|---|---|---|---|---|---|---|\n",
-            self.backend, self.threads, first.accumulation
+            self.backend, self.threads, first.batch_size, first.accumulation
         );
         for r in &self.rows {
             s += &format!(

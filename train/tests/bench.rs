@@ -102,6 +102,34 @@ fn base_rows_have_no_attention_and_pam_rows_do() {
 }
 
 #[test]
+fn batched_rows_time_whole_batches_and_step_every_other_batch() {
+    let config = TrainBenchConfig {
+        batch_size: 3,
+        split: false,
+        variants: vec![PamVariant::Base],
+        ..tiny()
+    };
+    // The smallest multiple of 3 that is at least 2 and two batches.
+    assert_eq!(pam_train::bench::bench_accumulation(&config), 6);
+    let report = run_train_bench(&config).expect("bench runs");
+    let r = &report.rows[0];
+    assert_eq!((r.batch_size, r.accumulation), (3, 6));
+    assert!((r.ms_per_sample - (r.sample_ms + r.adam_step_ms / 6.0)).abs() < 1e-9);
+    // Two plain batches and one with the step, three samples each.
+    assert!(
+        r.timed_samples >= 9 && r.timed_samples.is_multiple_of(3),
+        "{}",
+        r.timed_samples
+    );
+    assert!(report.to_table().contains("batches of 3"));
+    let split = run_train_bench(&TrainBenchConfig {
+        split: true,
+        ..config
+    });
+    assert!(split.unwrap_err().to_string().contains("--split"));
+}
+
+#[test]
 fn zero_repeats_is_refused() {
     let config = TrainBenchConfig {
         repeats: 0,

@@ -237,6 +237,18 @@ pub struct PoseOutput {
     pub embedding: Tensor<3>,
 }
 
+impl PoseOutput {
+    /// Batch item `i` alone, as a batch of one.
+    pub fn item(&self, i: usize) -> PoseOutput {
+        PoseOutput {
+            rotation: self.rotation.clone().slice(i..i + 1),
+            translation: self.translation.clone().slice(i..i + 1),
+            confidence: self.confidence.clone().slice(i..i + 1),
+            embedding: self.embedding.clone().slice(i..i + 1),
+        }
+    }
+}
+
 /// The estimator network.
 #[derive(Module, Debug)]
 pub struct PoseNet {

@@ -19,6 +19,10 @@ pub struct BenchArgs {
     /// Crop height and width in pixels, before the network's crop scale.
     #[arg(long, num_args = 2, value_names = ["H", "W"], default_values_t = [120, 160])]
     crop: Vec<usize>,
+    /// Samples per forward pass (the trainer's batch_size). Above 1, the Adam step comes
+    /// every 8 samples or every 2 batches, whichever is more, in whole batches.
+    #[arg(long, default_value_t = 1)]
+    batch_size: usize,
     /// Timed samples per row (the median is reported).
     #[arg(long, default_value_t = 10)]
     repeats: usize,
@@ -49,6 +53,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
         variants: args.pam,
         points: args.points,
         crop_hw: [args.crop[0], args.crop[1]],
+        batch_size: args.batch_size,
         repeats: args.repeats,
         warmup: args.warmup,
         split: args.split,

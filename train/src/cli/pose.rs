@@ -119,6 +119,9 @@ pub struct PoseArgs {
     /// Override the config's seed.
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Override the config's samples per forward pass (grouped by crop size).
+    #[arg(long)]
+    pub batch_size: Option<usize>,
     /// No attention modules (the paper's base network).
     #[arg(long)]
     pub no_pam: bool,
@@ -403,6 +406,9 @@ fn config_for(args: &PoseArgs, num_objects: usize) -> Result<PoseTrainingConfig>
     }
     if let Some(s) = args.seed {
         config.seed = s;
+    }
+    if let Some(b) = args.batch_size {
+        config.batch_size = b;
     }
     if args.no_pam {
         config = config.without_pam();

@@ -9,9 +9,11 @@
 //! - [`jitter`] and [`paste`]: the colour jitter and the background and occlusion pasting.
 //! - [`index`] and [`loader`]: the (frame, instance) items and the seeded, parallel,
 //!   resumable epochs the training loop consumes ([`Loader`]).
+//! - [`batch`]: samples grouped by crop size into batches ([`SizeBatcher`]).
 //!
 //! Units: millimetres in the frames (depth, poses), metres in the samples.
 
+pub mod batch;
 pub mod index;
 pub mod jitter;
 pub mod loader;
@@ -24,6 +26,7 @@ pub mod sample;
 pub mod seeds;
 pub mod source;
 
+pub use batch::{SizeBatcher, stack_tensors};
 pub use index::{Item, ItemIndex};
 pub use jitter::ColorJitter;
 pub use loader::{Epoch, Loaded, Loader, LoaderOptions};

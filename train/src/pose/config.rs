@@ -25,6 +25,12 @@ pub struct PoseTrainingConfig {
     /// Samples whose gradients are summed per optimiser step (DenseFusion's `batch_size`).
     #[config(default = 8)]
     pub accumulation: usize,
+    /// Samples of one crop size per estimator forward pass (`data::SizeBatcher`); 1 is
+    /// DenseFusion's. The base network's gradient is the same sum as one by one; PAM's
+    /// BatchNorm layers (in GAP) normalise over the batch while training, as PyTorch's do.
+    /// An optimiser step follows the batch that brings `accumulation` samples.
+    #[config(default = 1)]
+    pub batch_size: usize,
     /// The same while the refiner trains (each sample gives `refine_iterations` backwards).
     #[config(default = 4)]
     pub refine_accumulation: usize,
@@ -199,6 +205,9 @@ impl PoseTrainingConfig {
         if self.accumulation == 0 || self.refine_accumulation == 0 {
             return Err("accumulation, refine_accumulation: expected at least 1".into());
         }
+        if self.batch_size == 0 {
+            return Err("batch_size 0: expected at least 1 sample per forward pass".into());
+        }
         if !(self.learning_rate > 0.0 && self.learning_rate.is_finite()) {
             return Err(format!(
                 "learning_rate {}: expected > 0",
@@ -226,6 +235,8 @@ mod tests {
             .validate()
             .unwrap_err();
         assert!(err.contains("decay_after_epoch"), "{err}");
+        let err = quick.clone().with_batch_size(0).validate().unwrap_err();
+        assert!(err.contains("batch_size"), "{err}");
         let err = quick
             .with_centroid_loss_weight(-1.0)
             .validate()

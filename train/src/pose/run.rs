@@ -10,8 +10,8 @@ use pam_infer::weights::card::{CardObject, ModelCard, Provenance};
 use serde::{Deserialize, Serialize};
 
 use super::config::PoseTrainingConfig;
-use super::trainer::PoseTrainer;
-use crate::data::{Loader, ObjectTable};
+use super::trainer::{PoseTrainer, SampleStats};
+use crate::data::{Loader, ObjectTable, SizeBatcher};
 use crate::error::Result;
 use crate::run_dir::RunDir;
 use crate::schedule::{Phase, Schedule};
@@ -81,6 +81,34 @@ impl PoseRunSummary {
     }
 }
 
+/// An epoch's running sums, and the progress bar's message.
+#[derive(Debug, Default)]
+struct EpochTotals {
+    loss: f64,
+    distance_m: f64,
+    samples: usize,
+}
+
+impl EpochTotals {
+    fn add(&mut self, stats: &[SampleStats], pb: &indicatif::ProgressBar, t0: Instant) {
+        let before = self.samples;
+        for s in stats {
+            self.loss += s.loss;
+            self.distance_m += s.distance_m;
+        }
+        self.samples += stats.len();
+        pb.inc(stats.len() as u64);
+        if self.samples / 8 > before / 8 {
+            pb.set_message(format!(
+                "loss {:.4}  dist {:.1} mm  {:.1} samples/s",
+                self.loss / self.samples as f64,
+                self.distance_m / self.samples as f64 * 1000.0,
+                self.samples as f64 / t0.elapsed().as_secs_f64()
+            ));
+        }
+    }
+}
+
 /// The inputs of a run besides its config.
 pub struct PoseRunData<'a> {
     pub train: &'a Loader,
@@ -142,32 +170,31 @@ pub fn run_pose_training(
             .max_samples_per_epoch
             .map_or(per_epoch, |m| m.min(per_epoch));
         let pb = bar(n as u64, progress, &format!("epoch {epoch}"));
-        let (mut loss_sum, mut dist_sum, mut done, mut skipped) = (0.0, 0.0, 0usize, 0usize);
+        let mut totals = EpochTotals::default();
+        let mut skipped = 0usize;
+        let mut taken = 0usize;
+        let mut batcher = SizeBatcher::new(config.batch_size);
         // An epoch is `repeat_epoch` passes, each its own seeded shuffle (LineMod: 20).
         'passes: for pass in 0..config.repeat_epoch {
             let pass_id = ((epoch - 1) * config.repeat_epoch + pass) as u64;
             let mut items = data.train.epoch(pass_id);
             for item in items.by_ref() {
-                if done >= n {
+                if taken >= n {
                     break 'passes;
                 }
                 let loaded = item?;
-                let s = trainer.train_sample(&loaded.sample);
-                loss_sum += s.loss;
-                dist_sum += s.distance_m;
-                done += 1;
-                pb.inc(1);
-                if done % 8 == 0 {
-                    pb.set_message(format!(
-                        "loss {:.4}  dist {:.1} mm  {:.1} samples/s",
-                        loss_sum / done as f64,
-                        dist_sum / done as f64 * 1000.0,
-                        done as f64 / t0.elapsed().as_secs_f64()
-                    ));
+                taken += 1;
+                if let Some(batch) = batcher.push(loaded.sample) {
+                    totals.add(&trainer.train_batch(&batch), &pb, t0);
                 }
             }
             skipped += items.skipped();
         }
+        // The partial batches of the epoch's last samples, so every epoch trains on all it took.
+        for batch in batcher.drain() {
+            totals.add(&trainer.train_batch(&batch), &pb, t0);
+        }
+        let (loss_sum, dist_sum, done) = (totals.loss, totals.distance_m, totals.samples);
         trainer.step();
         pb.finish_and_clear();
         let train_seconds = t0.elapsed().as_secs_f64();

@@ -1,16 +1,17 @@
-//! The estimator and refiner training steps (DenseFusion's `tools/train.py`): batch 1, the
-//! gradients of `accumulation` samples summed per Adam step, the refiner trained on the frozen
-//! estimator's best hypothesis with one backward per refinement iteration.
+//! The estimator and refiner training steps (DenseFusion's `tools/train.py`): batch 1 or
+//! batches of one crop size, the gradients of `accumulation` samples summed per Adam step,
+//! the refiner trained on the frozen estimator's best hypothesis with one backward per
+//! refinement iteration.
 
 use std::path::Path;
 
 use burn::optim::{AdamConfig, GradientsAccumulator, GradientsParams, ModuleOptimizer};
 use burn::prelude::*;
-use pam_infer::model::{PoseNet, PoseRefineNet};
+use pam_infer::model::{PoseNet, PoseOutput, PoseRefineNet};
 use pam_infer::weights::native::{load_module, save_module};
 
 use super::config::PoseTrainingConfig;
-use crate::data::PoseSample;
+use crate::data::{PoseSample, PoseTensors, stack_tensors};
 use crate::error::{Result, TrainError};
 use crate::loss::{estimator_loss, refiner_loss};
 use crate::param_ids::with_path_ids;
@@ -95,6 +96,11 @@ impl PoseTrainer {
         &self.device
     }
 
+    /// Samples whose gradients wait for the next optimiser step.
+    pub fn pending_samples(&self) -> usize {
+        self.pending
+    }
+
     /// The estimator for inference (no autodiff, dropout off).
     pub fn estimator(&self) -> PoseNet {
         self.estimator.valid()
@@ -117,38 +123,42 @@ impl PoseTrainer {
     /// One training sample: forward, loss, backward, and an optimiser step every
     /// `accumulation` samples.
     pub fn train_sample(&mut self, sample: &PoseSample) -> SampleStats {
+        self.train_batch(std::slice::from_ref(sample))[0]
+    }
+
+    /// Samples of one crop size (a [`crate::data::SizeBatcher`] batch) in one estimator
+    /// forward and backward pass: the loss is the sum of the samples' losses, so the gradient
+    /// is the sum of theirs, as when they are trained one by one and accumulated. An
+    /// optimiser step follows once `accumulation` samples are pending. The refiner phase
+    /// takes the samples one by one.
+    ///
+    /// # Panics
+    /// When `samples` is empty or mixes crop sizes.
+    pub fn train_batch(&mut self, samples: &[PoseSample]) -> Vec<SampleStats> {
         match self.schedule.phase {
-            Phase::Estimator => self.estimator_sample(sample),
-            Phase::Refiner => self.refiner_sample(sample),
+            Phase::Estimator => self.estimator_batch(samples),
+            Phase::Refiner => samples.iter().map(|s| self.refiner_sample(s)).collect(),
         }
     }
 
-    fn estimator_sample(&mut self, sample: &PoseSample) -> SampleStats {
-        let t = sample.tensors(&self.device);
-        let out = self
-            .estimator
-            .forward(t.image, t.points.clone(), t.choose, t.class);
-        let l = estimator_loss(
-            &out,
-            t.points,
-            t.model_points,
-            t.target,
-            self.schedule.w,
-            sample.symmetric,
+    fn estimator_batch(&mut self, samples: &[PoseSample]) -> Vec<SampleStats> {
+        let t = stack_tensors(samples, &self.device);
+        let out = self.estimator.forward(
+            t.image.clone(),
+            t.points.clone(),
+            t.choose.clone(),
+            t.class.clone(),
         );
-        let weight = self.config.centroid_loss_weight;
-        let loss = if weight > 0.0 {
-            l.loss + l.centroid_m * weight
-        } else {
-            l.loss
-        };
-        let stats = SampleStats {
-            loss: scalar(loss.clone()),
-            distance_m: scalar(l.distance_m),
-        };
+        let (loss, stats) = batch_loss(
+            &out,
+            &t,
+            samples,
+            self.schedule.w,
+            self.config.centroid_loss_weight,
+        );
         let grads = GradientsParams::from_grads(loss.backward(), &self.estimator);
         self.estimator_grads.accumulate(&self.estimator, grads);
-        self.pending += 1;
+        self.pending += samples.len();
         if self.pending >= self.config.accumulation {
             self.step();
         }
@@ -310,8 +320,148 @@ impl PoseTrainer {
     }
 }
 
+/// The sum over the batch of each sample's estimator loss (plus `centroid_weight` times its
+/// centroid term), `[1]`, and each sample's stats.
+fn batch_loss(
+    out: &PoseOutput,
+    t: &PoseTensors,
+    samples: &[PoseSample],
+    w: f64,
+    centroid_weight: f64,
+) -> (Tensor<1>, Vec<SampleStats>) {
+    let mut total: Option<Tensor<1>> = None;
+    let mut stats = Vec::with_capacity(samples.len());
+    for (i, sample) in samples.iter().enumerate() {
+        let row = |x: &Tensor<3>| x.clone().slice(i..i + 1);
+        let l = estimator_loss(
+            &out.item(i),
+            row(&t.points),
+            row(&t.model_points),
+            row(&t.target),
+            w,
+            sample.symmetric,
+        );
+        let loss = if centroid_weight > 0.0 {
+            l.loss + l.centroid_m * centroid_weight
+        } else {
+            l.loss
+        };
+        stats.push(SampleStats {
+            loss: scalar(loss.clone()),
+            distance_m: scalar(l.distance_m),
+        });
+        total = Some(match total {
+            Some(sum) => sum + loss,
+            None => loss,
+        });
+    }
+    (total.expect("batch_loss: no samples"), stats)
+}
+
 fn adam(config: &PoseTrainingConfig) -> ModuleOptimizer {
     AdamConfig::new()
         .with_epsilon(config.adam_epsilon as f32)
         .init()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bench::synthetic_sample;
+    use pam_infer::model::PoseNetConfig;
+
+    fn samples(net: &PoseNetConfig) -> Vec<PoseSample> {
+        (0..3)
+            .map(|seed| {
+                let mut s = synthetic_sample(net, [40, 80], 30, seed);
+                s.symmetric = seed == 1;
+                s
+            })
+            .collect()
+    }
+
+    /// A batch's forward pass gives each sample what it gets alone, and the gradient of the
+    /// summed loss is the sum of the samples' gradients: batching changes the speed only. The
+    /// base network: PAM's BatchNorm layers normalise over the whole batch while training,
+    /// as PyTorch's do, so there the samples of a batch see each other's statistics.
+    #[test]
+    fn a_batch_gives_the_sum_of_its_samples_gradients() {
+        let dev = Device::flex().autodiff();
+        dev.seed(3);
+        let net_cfg = PoseNetConfig::cpu(24, 2)
+            .with_crop_scale(1.0)
+            .with_sites(Vec::new());
+        let net = net_cfg.init(&dev);
+        let s = samples(&net_cfg);
+        // The colour embedding from the inference network (no dropout), the same for both.
+        let frozen = net.valid();
+        let inner = dev.clone().inner();
+        let embed = |ss: &[PoseSample]| {
+            let t = stack_tensors(ss, &inner);
+            frozen.embed(t.image, t.choose).autodiff()
+        };
+        let grad_of = |loss: Tensor<1>| {
+            let g = loss.backward();
+            let w = net.head_r.conv1.weight.grad(&g).unwrap();
+            w.into_data().try_to_vec::<f32>().unwrap()
+        };
+
+        let t = stack_tensors(&s, &dev);
+        let out = net.estimate(t.points.clone(), embed(&s), t.class.clone());
+        let (loss, stats) = batch_loss(&out, &t, &s, 0.015, 1.0);
+        let batched = grad_of(loss);
+
+        let mut summed = vec![0.0f32; batched.len()];
+        for (i, one) in s.iter().enumerate() {
+            let one = std::slice::from_ref(one);
+            let t = stack_tensors(one, &dev);
+            let out = net.estimate(t.points.clone(), embed(one), t.class.clone());
+            let (loss, alone) = batch_loss(&out, &t, one, 0.015, 1.0);
+            assert!(
+                (alone[0].loss - stats[i].loss).abs() < 1e-5,
+                "sample {i} loss: {} alone, {} in the batch",
+                alone[0].loss,
+                stats[i].loss
+            );
+            assert_eq!(
+                alone[0].distance_m, stats[i].distance_m,
+                "sample {i} distance"
+            );
+            for (a, g) in summed.iter_mut().zip(grad_of(loss)) {
+                *a += g;
+            }
+        }
+        let scale = summed.iter().fold(0.0f32, |m, g| m.max(g.abs()));
+        assert!(scale > 0.0, "the gradient is zero");
+        for (k, (a, b)) in batched.iter().zip(&summed).enumerate() {
+            assert!(
+                (a - b).abs() <= 1e-4 * scale,
+                "weight {k}: batch {a}, summed {b}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_optimiser_steps_once_accumulation_samples_are_pending() {
+        let net = PoseNetConfig::cpu(24, 2).with_crop_scale(1.0);
+        let s = samples(&net);
+        let config = PoseTrainingConfig::new(
+            "test".into(),
+            net.clone(),
+            net.matching_refiner(),
+            crate::data::SampleOptions {
+                num_points: 24,
+                num_model_points: 30,
+                crop_scale: 1.0,
+                ..crate::data::SampleOptions::ycb()
+            },
+        )
+        .with_batch_size(3)
+        .with_accumulation(4);
+        let mut trainer = PoseTrainer::new(config, Device::flex().autodiff()).unwrap();
+        assert_eq!(trainer.train_batch(&s).len(), 3);
+        assert_eq!(trainer.pending, 3, "3 of 4: no step yet");
+        trainer.train_batch(&s[..1]);
+        assert_eq!(trainer.pending, 0, "the fourth sample steps");
+    }
 }

@@ -1,5 +1,6 @@
 //! Two epochs in one process and one epoch, a stop and a resume give the same bytes: the
-//! weights, the optimiser's moments, the schedule and the sample order all survive the stop.
+//! weights, the optimiser's moments, the schedule and the sample order all survive the stop,
+//! at batch 1 and in batches.
 
 use std::path::Path;
 use std::sync::Arc;
@@ -10,7 +11,7 @@ use pam_train::data::{BopSource, Loader, LoaderOptions, ObjectTable, Pastes, Sam
 use pam_train::pose::{PoseRunData, PoseTrainingConfig, run_pose_training};
 use scenes::catalogue::{Catalogue, CatalogueOptions};
 
-fn train(data_dir: &Path, out: &Path, epochs: usize, resume: bool) {
+fn train(data_dir: &Path, out: &Path, epochs: usize, resume: bool, batch_size: usize) {
     let catalogue = Catalogue::load(data_dir, &CatalogueOptions::default()).unwrap();
     let ids = catalogue.ids();
     let objects = Arc::new(ObjectTable::from_catalogue(&catalogue, &ids, 512, 0).unwrap());
@@ -40,6 +41,7 @@ fn train(data_dir: &Path, out: &Path, epochs: usize, resume: bool) {
     let refiner = estimator.matching_refiner();
     let config = PoseTrainingConfig::new("test".into(), estimator, refiner, options)
         .with_accumulation(2)
+        .with_batch_size(batch_size)
         .with_epochs(epochs)
         .with_max_samples_per_epoch(Some(4))
         .with_max_val_samples(Some(2))
@@ -61,9 +63,9 @@ fn a_resumed_run_continues_exactly() {
     super::render(data.path(), 1, 2, 11);
     let runs = tempfile::tempdir().unwrap();
     let (whole, split) = (runs.path().join("whole"), runs.path().join("split"));
-    train(data.path(), &whole, 2, false);
-    train(data.path(), &split, 1, false);
-    train(data.path(), &split, 2, true);
+    train(data.path(), &whole, 2, false, 1);
+    train(data.path(), &split, 1, false, 1);
+    train(data.path(), &split, 2, true, 1);
     let read = |dir: &Path| std::fs::read(dir.join("last/estimator.safetensors")).unwrap();
     assert!(read(&whole) == read(&split), "resumed weights differ");
     let metrics = |dir: &Path| std::fs::read_to_string(dir.join("metrics.jsonl")).unwrap();
@@ -81,9 +83,36 @@ fn a_resumed_run_continues_exactly() {
     assert_eq!(strip(metrics(&whole)), strip(metrics(&split)));
     // And the runs did train: the second epoch's weights differ from the first's.
     let first = tempfile::tempdir().unwrap();
-    train(data.path(), first.path(), 1, false);
+    train(data.path(), first.path(), 1, false, 1);
     assert!(
         read(first.path()) != read(&whole),
         "the second epoch changed nothing"
+    );
+}
+
+/// Batches of one crop size: every sample an epoch takes is trained (the partial batches at
+/// its end too), and a resumed batched run continues exactly as well.
+#[test]
+fn a_batched_run_trains_every_sample_and_resumes_exactly() {
+    let _serial = super::DEVICE_RNG.lock().unwrap_or_else(|e| e.into_inner());
+    let data = tempfile::tempdir().unwrap();
+    super::render(data.path(), 1, 2, 11);
+    let runs = tempfile::tempdir().unwrap();
+    let (whole, split) = (runs.path().join("whole"), runs.path().join("split"));
+    train(data.path(), &whole, 2, false, 3);
+    train(data.path(), &split, 1, false, 3);
+    train(data.path(), &split, 2, true, 3);
+    let read = |dir: &Path| std::fs::read(dir.join("last/estimator.safetensors")).unwrap();
+    assert!(read(&whole) == read(&split), "resumed weights differ");
+    let text = std::fs::read_to_string(whole.join("metrics.jsonl")).unwrap();
+    for line in text.lines() {
+        let m: serde_json::Value = serde_json::from_str(line).unwrap();
+        assert_eq!(m["samples"], 4, "every sample of the epoch trained: {line}");
+    }
+    let one_by_one = runs.path().join("one");
+    train(data.path(), &one_by_one, 2, false, 1);
+    assert!(
+        read(&one_by_one) != read(&whole),
+        "batches of 3 gave the same weights as batch 1"
     );
 }

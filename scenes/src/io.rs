@@ -66,13 +66,52 @@ pub fn read_bytes(path: &Path) -> Result<Vec<u8>> {
 
 /// Parses a JSON file into `T`, with line and column in the error.
 pub fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
+    read_json_upgraded(path, |_| {})
+}
+
+/// [`read_json`] with `upgrade` applied to the document first: how files written before a
+/// field existed get it (see [`fill_missing`]).
+pub fn read_json_upgraded<T: serde::de::DeserializeOwned>(
+    path: &Path,
+    upgrade: impl FnOnce(&mut serde_json::Value),
+) -> Result<T> {
     let text = read_text(path)?;
-    serde_json::from_str(&text).map_err(|e| Error::json(path, &e))
+    let mut value: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| Error::json(path, &e))?;
+    upgrade(&mut value);
+    serde_json::from_value(value).map_err(|e| Error::format(path, "document", e.to_string()))
+}
+
+/// Copies each of `keys` that the JSON object `doc` lacks from the object `defaults`. burn's
+/// `Config` derive reads no serde defaults, so a field added to a config type would make every
+/// file written before it unreadable; its owner lists such fields here, with their defaults.
+/// Only the named keys are filled, so a file that lacks a field it always needed still fails,
+/// by name. Anything that is not an object is left alone.
+pub fn fill_missing(doc: &mut serde_json::Value, defaults: &serde_json::Value, keys: &[&str]) {
+    let (Some(doc), Some(defaults)) = (doc.as_object_mut(), defaults.as_object()) else {
+        return;
+    };
+    for &key in keys {
+        if let (false, Some(v)) = (doc.contains_key(key), defaults.get(key)) {
+            doc.insert(key.to_string(), v.clone());
+        }
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn only_the_named_missing_keys_are_filled() {
+        let defaults = serde_json::json!({"a": 1, "b": 2, "c": 3});
+        let mut doc = serde_json::json!({"a": 10});
+        fill_missing(&mut doc, &defaults, &["a", "b", "z"]);
+        assert_eq!(doc, serde_json::json!({"a": 10, "b": 2}));
+        let mut not_object = serde_json::json!([1]);
+        fill_missing(&mut not_object, &defaults, &["a"]);
+        assert_eq!(not_object, serde_json::json!([1]));
+    }
 
     #[test]
     fn atomic_write_replaces_and_leaves_no_temporaries() {

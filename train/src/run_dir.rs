@@ -64,6 +64,15 @@ impl RunDir {
 
     /// Opens an existing run to resume it; returns the folder and its config.
     pub fn open<C: DeserializeOwned>(root: &Path) -> Result<(Self, C)> {
+        Self::open_upgraded(root, |_| {})
+    }
+
+    /// [`open`](Self::open), with `upgrade` giving an older `config.json` the fields added
+    /// since (e.g. [`crate::pose::PoseTrainingConfig::upgrade_json`]).
+    pub fn open_upgraded<C: DeserializeOwned>(
+        root: &Path,
+        upgrade: impl FnOnce(&mut serde_json::Value),
+    ) -> Result<(Self, C)> {
         let config_path = root.join(CONFIG_FILE);
         if !config_path.is_file() {
             return Err(TrainError::Config {
@@ -72,7 +81,7 @@ impl RunDir {
                 message: "no run to resume here (config.json is missing)".into(),
             });
         }
-        let config = scenes::io::read_json(&config_path)?;
+        let config = scenes::io::read_json_upgraded(&config_path, upgrade)?;
         Ok((
             RunDir {
                 root: root.to_path_buf(),

@@ -86,6 +86,20 @@ impl PoseNetConfig {
             .with_crop_scale(0.4)
     }
 
+    /// Fields added after weights folders were first written, with their defaults filled into
+    /// an older card's config (`scenes::io::fill_missing`): such cards mean DenseFusion's input.
+    pub const ADDED_FIELDS: [&'static str; 3] = [
+        "centre_points",
+        "point_input_scale",
+        "offsets_from_centroid",
+    ];
+
+    /// Gives a serialised config written before [`Self::ADDED_FIELDS`] existed their defaults.
+    pub fn upgrade_json(config: &mut serde_json::Value) {
+        let defaults = serde_json::to_value(PoseNetConfig::new(1, 1)).expect("config serialises");
+        scenes::io::fill_missing(config, &defaults, &Self::ADDED_FIELDS);
+    }
+
     /// Checks what the types cannot: the crop scale and the PAM reduction.
     pub fn validate(&self) -> Result<(), String> {
         let steps = self.crop_scale / 0.2;

@@ -85,7 +85,11 @@ impl ModelCard {
 
     /// Reads and checks `card.json`.
     pub fn load(path: &Path) -> Result<Self> {
-        let card: ModelCard = scenes::io::read_json(path)?;
+        let card: ModelCard = scenes::io::read_json_upgraded(path, |v| {
+            if let Some(estimator) = v.get_mut("estimator") {
+                crate::model::PoseNetConfig::upgrade_json(estimator);
+            }
+        })?;
         card.validate(path)?;
         Ok(card)
     }
@@ -197,4 +201,38 @@ pub fn catalogue_objects(
             },
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A card written before the point-input options existed loads with DenseFusion's input.
+    #[test]
+    fn a_card_without_the_newer_estimator_fields_loads_with_their_defaults() {
+        let estimator = PoseNetConfig::cpu(50, 1)
+            .with_centre_points(true)
+            .with_point_input_scale(30.0);
+        let objects = vec![CardObject {
+            class_index: 0,
+            obj_id: 1,
+            name: "can".into(),
+            symmetric: false,
+        }];
+        let card = ModelCard::new(estimator, None, objects, Provenance::default());
+        let mut json = serde_json::to_value(&card).unwrap();
+        for key in PoseNetConfig::ADDED_FIELDS {
+            json["estimator"].as_object_mut().unwrap().remove(key);
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("card.json");
+        std::fs::write(&path, serde_json::to_string(&json).unwrap()).unwrap();
+        let old = ModelCard::load(&path).unwrap();
+        assert!(!old.estimator.centre_points && !old.estimator.offsets_from_centroid);
+        assert_eq!(old.estimator.point_input_scale, 1.0);
+        assert_eq!(old.estimator.num_points, 50);
+        // The same card as written loads unchanged.
+        std::fs::write(&path, serde_json::to_string(&card).unwrap()).unwrap();
+        assert_eq!(ModelCard::load(&path).unwrap(), card);
+    }
 }

@@ -386,7 +386,7 @@ fn open_sources(
 
 fn config_for(args: &PoseArgs, num_objects: usize) -> Result<PoseTrainingConfig> {
     let mut config = match &args.config {
-        Some(path) => scenes::io::read_json(path)?,
+        Some(path) => scenes::io::read_json_upgraded(path, PoseTrainingConfig::upgrade_json)?,
         None => PoseTrainingConfig::preset(&args.preset, num_objects).ok_or_else(|| {
             TrainError::Invalid(format!(
                 "--preset {}: expected one of {}",
@@ -467,7 +467,8 @@ pub fn prepare(args: &PoseArgs) -> Result<Prepared> {
         args.objects.clone()
     };
     let config = if args.resume {
-        let (_, mut saved): (_, PoseTrainingConfig) = pam_train::run_dir::RunDir::open(&args.out)?;
+        let (_, mut saved): (_, PoseTrainingConfig) =
+            pam_train::run_dir::RunDir::open_upgraded(&args.out, PoseTrainingConfig::upgrade_json)?;
         if let Some(e) = args.epochs {
             saved.epochs = e;
         }

@@ -150,6 +150,27 @@ impl PoseTrainingConfig {
         }
     }
 
+    /// Fields added after runs were first written; older `config.json` files get their
+    /// defaults (`scenes::io::fill_missing`), which are the behaviour those runs had.
+    pub const ADDED_FIELDS: [&'static str; 2] = ["batch_size", "centroid_loss_weight"];
+
+    /// Gives a serialised config written before [`Self::ADDED_FIELDS`] (or the estimator's
+    /// [`PoseNetConfig::ADDED_FIELDS`]) existed their defaults.
+    pub fn upgrade_json(config: &mut serde_json::Value) {
+        let net = PoseNetConfig::new(1, 1);
+        let defaults = PoseTrainingConfig::new(
+            String::new(),
+            net.clone(),
+            net.matching_refiner(),
+            SampleOptions::ycb(),
+        );
+        let defaults = serde_json::to_value(defaults).expect("config serialises");
+        scenes::io::fill_missing(config, &defaults, &Self::ADDED_FIELDS);
+        if let Some(estimator) = config.get_mut("estimator") {
+            PoseNetConfig::upgrade_json(estimator);
+        }
+    }
+
     /// The same run without attention modules (the paper's base), for ablations.
     pub fn without_pam(mut self) -> Self {
         self.estimator.pam = PamConfig::new().with_paths(PamPaths::None);
@@ -242,5 +263,35 @@ mod tests {
             .validate()
             .unwrap_err();
         assert!(err.contains("centroid_loss_weight"), "{err}");
+    }
+
+    /// Runs written before a field existed still load (and resume) with its default.
+    #[test]
+    fn a_config_without_the_newer_fields_takes_their_defaults() {
+        let quick = PoseTrainingConfig::preset("quick", 3).unwrap();
+        let mut json: serde_json::Value = serde_json::to_value(&quick).unwrap();
+        let fields = json.as_object_mut().unwrap();
+        for key in ["batch_size", "centroid_loss_weight", "decay_after_epoch"] {
+            assert!(fields.remove(key).is_some(), "{key} is not serialised");
+        }
+        let estimator = fields["estimator"].as_object_mut().unwrap();
+        for key in PoseNetConfig::ADDED_FIELDS {
+            assert!(estimator.remove(key).is_some(), "{key} is not serialised");
+        }
+        let err = serde_json::from_value::<PoseTrainingConfig>(json.clone()).unwrap_err();
+        assert!(err.to_string().contains("missing field"), "{err}");
+        PoseTrainingConfig::upgrade_json(&mut json);
+        let old: PoseTrainingConfig = serde_json::from_value(json.clone()).unwrap();
+        assert_eq!(old.batch_size, 1);
+        assert_eq!(old.centroid_loss_weight, 0.0);
+        assert_eq!(old.decay_after_epoch, None);
+        assert!(!old.estimator.centre_points);
+        assert_eq!(old.estimator.point_input_scale, 1.0);
+        assert_eq!(old.learning_rate, quick.learning_rate);
+        // A field that was always there is still required.
+        json.as_object_mut().unwrap().remove("learning_rate");
+        PoseTrainingConfig::upgrade_json(&mut json);
+        let err = serde_json::from_value::<PoseTrainingConfig>(json).unwrap_err();
+        assert!(err.to_string().contains("learning_rate"), "{err}");
     }
 }

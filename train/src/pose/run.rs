@@ -132,7 +132,8 @@ pub fn run_pose_training(
 ) -> Result<PoseRunSummary> {
     let (run, config) = if resume {
         // The saved config rules; only the number of epochs may grow.
-        let (run, mut saved): (RunDir, PoseTrainingConfig) = RunDir::open(out)?;
+        let (run, mut saved): (RunDir, PoseTrainingConfig) =
+            RunDir::open_upgraded(out, PoseTrainingConfig::upgrade_json)?;
         saved.epochs = config.epochs;
         (run, saved)
     } else {

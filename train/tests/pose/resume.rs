@@ -2,7 +2,7 @@
 //! weights, the optimiser's moments, the schedule and the sample order all survive the stop,
 //! at batch 1 and in batches.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use burn::prelude::*;
@@ -56,18 +56,32 @@ fn train(data_dir: &Path, out: &Path, epochs: usize, resume: bool, batch_size: u
     run_pose_training(config, &data, out, resume, Device::flex().autodiff(), false).unwrap();
 }
 
+/// The estimator of a run's `last/` weights, as bytes.
+fn last_weights(dir: &Path) -> Vec<u8> {
+    std::fs::read(dir.join("last/estimator.safetensors")).unwrap()
+}
+
+/// Trains two epochs in one process (`runs/whole`) and one epoch, a stop and a resume
+/// (`runs/split`), checks that both end with the same weights, and returns the two folders.
+fn whole_and_resumed(data: &Path, runs: &Path, batch_size: usize) -> (PathBuf, PathBuf) {
+    let (whole, split) = (runs.join("whole"), runs.join("split"));
+    train(data, &whole, 2, false, batch_size);
+    train(data, &split, 1, false, batch_size);
+    train(data, &split, 2, true, batch_size);
+    assert!(
+        last_weights(&whole) == last_weights(&split),
+        "resumed weights differ"
+    );
+    (whole, split)
+}
+
 #[test]
 fn a_resumed_run_continues_exactly() {
     let _serial = super::DEVICE_RNG.lock().unwrap_or_else(|e| e.into_inner());
     let data = tempfile::tempdir().unwrap();
     super::render(data.path(), 1, 2, 11);
     let runs = tempfile::tempdir().unwrap();
-    let (whole, split) = (runs.path().join("whole"), runs.path().join("split"));
-    train(data.path(), &whole, 2, false, 1);
-    train(data.path(), &split, 1, false, 1);
-    train(data.path(), &split, 2, true, 1);
-    let read = |dir: &Path| std::fs::read(dir.join("last/estimator.safetensors")).unwrap();
-    assert!(read(&whole) == read(&split), "resumed weights differ");
+    let (whole, split) = whole_and_resumed(data.path(), runs.path(), 1);
     let metrics = |dir: &Path| std::fs::read_to_string(dir.join("metrics.jsonl")).unwrap();
     let strip = |m: String| -> Vec<serde_json::Value> {
         m.lines()
@@ -85,7 +99,7 @@ fn a_resumed_run_continues_exactly() {
     let first = tempfile::tempdir().unwrap();
     train(data.path(), first.path(), 1, false, 1);
     assert!(
-        read(first.path()) != read(&whole),
+        last_weights(first.path()) != last_weights(&whole),
         "the second epoch changed nothing"
     );
 }
@@ -98,12 +112,7 @@ fn a_batched_run_trains_every_sample_and_resumes_exactly() {
     let data = tempfile::tempdir().unwrap();
     super::render(data.path(), 1, 2, 11);
     let runs = tempfile::tempdir().unwrap();
-    let (whole, split) = (runs.path().join("whole"), runs.path().join("split"));
-    train(data.path(), &whole, 2, false, 3);
-    train(data.path(), &split, 1, false, 3);
-    train(data.path(), &split, 2, true, 3);
-    let read = |dir: &Path| std::fs::read(dir.join("last/estimator.safetensors")).unwrap();
-    assert!(read(&whole) == read(&split), "resumed weights differ");
+    let (whole, _) = whole_and_resumed(data.path(), runs.path(), 3);
     let text = std::fs::read_to_string(whole.join("metrics.jsonl")).unwrap();
     for line in text.lines() {
         let m: serde_json::Value = serde_json::from_str(line).unwrap();
@@ -112,7 +121,7 @@ fn a_batched_run_trains_every_sample_and_resumes_exactly() {
     let one_by_one = runs.path().join("one");
     train(data.path(), &one_by_one, 2, false, 1);
     assert!(
-        read(&one_by_one) != read(&whole),
+        last_weights(&one_by_one) != last_weights(&whole),
         "batches of 3 gave the same weights as batch 1"
     );
 }

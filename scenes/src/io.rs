@@ -66,7 +66,10 @@ pub fn read_bytes(path: &Path) -> Result<Vec<u8>> {
 
 /// Parses a JSON file into `T`, with line and column in the error.
 pub fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
-    read_json_upgraded(path, |_| {})
+    // Straight from the text: errors keep their line and column, and large files (scene_gt,
+    // models_info) are not built as a `Value` first.
+    let text = read_text(path)?;
+    serde_json::from_str(&text).map_err(|e| Error::json(path, &e))
 }
 
 /// [`read_json`] with `upgrade` applied to the document first: how files written before a

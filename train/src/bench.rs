@@ -102,8 +102,10 @@ pub struct SplitTimes {
     pub loss_ms: f64,
     /// `backward()` and adding the gradients to the accumulator.
     pub backward_ms: f64,
-    /// One Adam step over the accumulated gradients.
+    /// One Adam step over the accumulated gradients (the trainers' [`crate::optim::FusedAdam`]).
     pub adam_step_ms: f64,
+    /// The same step through burn's `Adam` (the same numbers), for comparison.
+    pub burn_adam_step_ms: f64,
     /// `forward + loss + backward + adam_step / accumulation`.
     pub total_ms: f64,
 }
@@ -443,14 +445,20 @@ fn time_split(
     let acc = config.accumulation;
     device.seed(training.seed);
     let mut estimator: PoseNet = training.estimator.init(device);
-    let mut optim = AdamConfig::new()
-        .with_epsilon(training.adam_epsilon as f32)
-        .init();
+    // The steps alternate between the trainers' Adam and burn's, each keeping its own state;
+    // each one's first step (no state yet) is not timed.
+    let epsilon = training.adam_epsilon as f32;
+    let mut optims = [
+        crate::optim::adam(epsilon),
+        AdamConfig::new().with_epsilon(epsilon).init(),
+    ];
     let mut grads_acc = GradientsAccumulator::<PoseNet>::new();
-    let [mut forward, mut loss, mut backward, mut step] = [(); 4].map(|_| Vec::new());
+    let [mut forward, mut loss, mut backward, mut step, mut burn_step] =
+        [(); 5].map(|_| Vec::new());
     let mut pending = 0;
+    let mut steps_done = 0;
     let mut i = 0;
-    while forward.len() < config.repeats || step.is_empty() {
+    while forward.len() < config.repeats || burn_step.is_empty() {
         let timed = i >= config.warmup;
         let sample = &samples[i % samples.len()];
         let start = Instant::now();
@@ -477,12 +485,14 @@ fn time_split(
         let backward_ms = ms_since(start);
         pending += 1;
         if pending == acc {
+            let which = steps_done % 2;
             let start = Instant::now();
-            estimator = optim.step(training.learning_rate, estimator, grads_acc.grads());
+            estimator = optims[which].step(training.learning_rate, estimator, grads_acc.grads());
             sync(device)?;
-            if timed {
-                step.push(ms_since(start));
+            if timed && steps_done >= 2 {
+                [&mut step, &mut burn_step][which].push(ms_since(start));
             }
+            steps_done += 1;
             pending = 0;
         }
         if timed {
@@ -492,13 +502,19 @@ fn time_split(
         }
         i += 1;
     }
-    let [forward_ms, loss_ms, backward_ms, adam_step_ms] =
-        [&forward, &loss, &backward, &step].map(|v| median(v));
+    let [
+        forward_ms,
+        loss_ms,
+        backward_ms,
+        adam_step_ms,
+        burn_adam_step_ms,
+    ] = [&forward, &loss, &backward, &step, &burn_step].map(|v| median(v));
     Ok(SplitTimes {
         forward_ms,
         loss_ms,
         backward_ms,
         adam_step_ms,
+        burn_adam_step_ms,
         total_ms: forward_ms + loss_ms + backward_ms + adam_step_ms / acc as f64,
     })
 }
@@ -560,12 +576,13 @@ impl TrainBenchReport {
         }
         if self.rows.iter().any(|r| r.split.is_some()) {
             s += "\nSplit (an instrumented copy of the trainer's step, medians in ms):\n\n\
-                  | config | PAM | points | forward | loss | backward | Adam step | sum |\n\
-                  |---|---|---|---|---|---|---|---|\n";
+                  | config | PAM | points | forward | loss | backward | Adam step | burn's Adam \
+                  step | sum |\n\
+                  |---|---|---|---|---|---|---|---|---|\n";
             for r in &self.rows {
                 if let Some(p) = &r.split {
                     s += &format!(
-                        "| {:?} | {:?} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |\n",
+                        "| {:?} | {:?} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |\n",
                         r.config,
                         r.pam,
                         r.points,
@@ -573,6 +590,7 @@ impl TrainBenchReport {
                         p.loss_ms,
                         p.backward_ms,
                         p.adam_step_ms,
+                        p.burn_adam_step_ms,
                         p.total_ms
                     );
                 }

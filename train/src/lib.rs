@@ -17,6 +17,7 @@ pub mod data;
 pub mod error;
 pub mod export;
 pub mod loss;
+pub mod optim;
 pub mod param_ids;
 pub mod pose;
 mod progress;

@@ -5,7 +5,7 @@ use std::path::Path;
 
 use burn::optim::decay::WeightDecayConfig;
 use burn::optim::momentum::MomentumConfig;
-use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer, SgdConfig};
+use burn::optim::{GradientsParams, ModuleOptimizer, SgdConfig};
 use burn::prelude::*;
 use burn::tensor::Bytes;
 use pam_infer::model::classify::Classifier;
@@ -44,12 +44,13 @@ pub fn optimizer(config: &OptimizerConfig) -> ModuleOptimizer {
             epsilon,
             weight_decay,
             ..
-        } => AdamConfig::new()
-            .with_beta_1(beta_1)
-            .with_beta_2(beta_2)
-            .with_epsilon(epsilon)
-            .with_weight_decay(decay(weight_decay))
-            .init(),
+        } => crate::optim::FusedAdam {
+            beta_1,
+            beta_2,
+            epsilon,
+            weight_decay: weight_decay.max(0.0),
+        }
+        .init(),
         OptimizerConfig::Sgd {
             momentum,
             dampening,

@@ -108,12 +108,12 @@ impl PoseTrainingConfig {
                         .with_refine_model_points(Some(2600)),
                 )
             }
-            // A CPU run of about an hour (20,000 samples: two runs side by side on a 2-core
-            // CPU, one thread each, at ~5.8 and ~6.7 samples/s; about 45 minutes alone):
+            // A CPU run of about an hour (24,000 samples; docs/train.md has the timings):
             // infer's CPU-sized network fed the centred cloud x30, pam's centroid term beside
             // DenseFusion's loss (docs/train.md: 59 against 75 mm after 2,000 samples), a faster
-            // learning rate, an Adam step every 2 samples, the last 2 epochs at 0.3x the rate,
-            // and no refiner (its margins are not reached in that time).
+            // learning rate, an Adam step every 2 samples, the last 4 epochs at 0.3x the rate,
+            // and no refiner (its margins are not reached in that time). 12 epochs pass the
+            // acceptance test's 50 %, 10 did not (49.8 %).
             "quick" => {
                 let estimator = PoseNetConfig::cpu(500, num_objects)
                     .with_centre_points(true)
@@ -139,7 +139,7 @@ impl PoseTrainingConfig {
                     .with_learning_rate(3e-4)
                     .with_centroid_loss_weight(1.0)
                     .with_accumulation(2)
-                    .with_epochs(10)
+                    .with_epochs(12)
                     .with_decay_after_epoch(Some(8))
                     .with_max_samples_per_epoch(Some(2000))
                     .with_train_refiner(false)

@@ -5,7 +5,7 @@
 
 use std::path::Path;
 
-use burn::optim::{AdamConfig, GradientsAccumulator, GradientsParams, ModuleOptimizer};
+use burn::optim::{GradientsAccumulator, GradientsParams, ModuleOptimizer};
 use burn::prelude::*;
 use pam_infer::model::{PoseNet, PoseOutput, PoseRefineNet};
 use pam_infer::weights::native::{load_module, save_module};
@@ -359,9 +359,7 @@ fn batch_loss(
 }
 
 fn adam(config: &PoseTrainingConfig) -> ModuleOptimizer {
-    AdamConfig::new()
-        .with_epsilon(config.adam_epsilon as f32)
-        .init()
+    crate::optim::adam(config.adam_epsilon as f32)
 }
 
 #[cfg(test)]

@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::optim::{GradientsParams, ModuleOptimizer};
 use burn::prelude::*;
 use burn::tensor::Bytes;
 use pam_infer::model::segnet::SegNet;
@@ -31,7 +31,7 @@ pub struct SegTrainer {
 }
 
 fn adam(config: &SegTrainingConfig) -> ModuleOptimizer {
-    AdamConfig::new().with_epsilon(config.adam_epsilon).init()
+    crate::optim::adam(config.adam_epsilon)
 }
 
 impl SegTrainer {

@@ -24,7 +24,7 @@ use crate::data::{BopSource, Loader, LoaderOptions, ObjectTable, Pastes};
 use crate::error::{Result, TrainError};
 use crate::pose::{PoseRunData, PoseRunSummary, PoseTrainingConfig, run_pose_training};
 
-/// How big the quickstart is. The defaults took 7 minutes (11 CPU-minutes) on an idle
+/// How big the quickstart is. The defaults took 7.5 minutes (11 CPU-minutes) on an idle
 /// 2-core VM, release build.
 #[derive(Debug, Clone)]
 pub struct Quickstart {
@@ -50,8 +50,9 @@ impl Quickstart {
     pub fn new(out: PathBuf) -> Self {
         Quickstart {
             out,
-            // The mug, the clamp and the drill: their shapes fix their rotations.
-            objects: vec![5, 7, 8],
+            // The banana, the clamp and the drill: the acceptance set of docs/train.md (the
+            // mug's rotation is ambiguous when its handle is hidden).
+            objects: vec![6, 7, 8],
             train_scenes: 60,
             test_scenes: 6,
             views_per_scene: 5,

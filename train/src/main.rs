@@ -8,7 +8,7 @@ mod cli;
 
 const EXAMPLES: &str = "\
 Examples:
-  # everything on built-in defaults: render, train, estimate, evaluate, draw (~12-15 min)
+  # everything on built-in defaults: render, train, estimate, evaluate, draw (~8 min)
   pam-train quickstart --out quickstart
 
   # render a dataset of the built-in objects, then train the CPU-sized network on it (~1 h)

@@ -20,9 +20,8 @@ pub struct SegAugmentConfig {
     /// scale (DenseFusion: 5 on its synthetic frames); 0 turns it off.
     #[config(default = 0.0)]
     pub pixel_noise_sigma: f32,
-    /// DenseFusion's `ColorJitter(0.2, 0.2, 0.2, 0.05)`. **Not available yet**: the jitter is
-    /// written by the data pipeline (`train::data`), not yet on this branch; a config that turns
-    /// it on is refused rather than silently trained without it.
+    /// DenseFusion's `ColorJitter(0.2, 0.2, 0.2, 0.05)` (the pose data's
+    /// [`crate::data::jitter::ColorJitter`]), before the flips and the noise.
     #[config(default = false)]
     pub color_jitter: bool,
 }
@@ -69,11 +68,13 @@ pub struct SegTrainingConfig {
 impl SegTrainingConfig {
     /// DenseFusion's vanilla segmentation (§7): the full SegNet, Adam 1e-4, batch 3, 5000
     /// training and 1000 validation images per epoch, 600 epochs, full-size frames, flips and
-    /// pixel noise sigma 5. ColorJitter is off until it is available (see
-    /// [`SegAugmentConfig::color_jitter`]).
+    /// pixel noise sigma 5, ColorJitter.
     pub fn densefusion(num_objects: usize) -> Self {
-        Self::new(SegNetConfig::densefusion(num_objects + 1))
-            .with_augment(SegAugmentConfig::new().with_pixel_noise_sigma(5.0))
+        Self::new(SegNetConfig::densefusion(num_objects + 1)).with_augment(
+            SegAugmentConfig::new()
+                .with_pixel_noise_sigma(5.0)
+                .with_color_jitter(true),
+        )
     }
 
     /// A few minutes on a CPU: the quarter-width SegNet on half-size frames, 3 epochs of 60
@@ -155,14 +156,6 @@ impl SegTrainingConfig {
             return fail(
                 "augment.pixel_noise_sigma",
                 format!("{sigma}: expected 0 (off) or a positive standard deviation"),
-            );
-        }
-        if self.augment.color_jitter {
-            return fail(
-                "augment.color_jitter",
-                "true: ColorJitter is not available in this build yet (it comes with the data \
-                 pipeline's jitter); set it to false"
-                    .into(),
             );
         }
         Ok(())

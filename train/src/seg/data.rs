@@ -24,6 +24,7 @@ use scenes::bop::{BopScene, BopSplit};
 
 use super::config::SegAugmentConfig;
 use super::labels::{ClassMap, label_map};
+use crate::data::jitter::ColorJitter;
 use crate::error::{Result, TrainError};
 
 /// The frames of a BOP split, every image of every scene, in scene then image order.
@@ -141,10 +142,13 @@ fn label_map_of(img: GrayImage) -> LabelMap {
     LabelMap::new(w, h, img.into_raw()).expect("width * height labels")
 }
 
-/// Augments a training sample in place with `rng`: DenseFusion's flips (one of none,
-/// horizontal, vertical, both, equally likely; image and labels together), then Gaussian
-/// pixel noise (rounded and clamped to 0-255).
+/// Augments a training sample in place with `rng`: DenseFusion's ColorJitter (the image
+/// only), its flips (one of none, horizontal, vertical, both, equally likely; image and labels
+/// together), then Gaussian pixel noise (rounded and clamped to 0-255).
 pub fn augment(sample: &mut SegSample, aug: &SegAugmentConfig, rng: &mut ChaCha8Rng) {
+    if aug.color_jitter {
+        ColorJitter::default().apply(&mut sample.rgb, rng);
+    }
     if aug.flips {
         let choice: u8 = rng.random_range(0..4);
         let mut labels = gray(&sample.labels);

@@ -91,6 +91,32 @@ fn flips_move_image_and_labels_together_and_take_all_four_forms() {
     assert_eq!(off, original);
 }
 
+/// ColorJitter changes the colours and never the labels; the same stream gives the same image.
+#[test]
+fn color_jitter_changes_colours_not_labels() {
+    let (w, h) = (16u32, 12u32);
+    let original = SegSample::new(
+        RgbImage::from_fn(w, h, |u, v| Rgb([(u * 15) as u8, (v * 20) as u8, 90])),
+        LabelMap::new(w, h, (0..w * h).map(|i| (i % 3) as u8).collect()).unwrap(),
+    )
+    .unwrap();
+    let aug = SegAugmentConfig::new()
+        .with_flips(false)
+        .with_color_jitter(true);
+    let jittered = |seed: u64| {
+        let mut s = original.clone();
+        augment(&mut s, &aug, &mut stream_rng(seed, Stream::Augment, 1, 0));
+        s
+    };
+    let (a, b) = (jittered(4), jittered(5));
+    for s in [&a, &b] {
+        assert_eq!(s.labels, original.labels);
+        assert_ne!(s.rgb, original.rgb, "the colours must change");
+    }
+    assert_ne!(a.rgb, b.rgb, "another stream, another jitter");
+    assert_eq!(jittered(4), a, "the same stream, the same image");
+}
+
 #[test]
 fn pixel_noise_has_the_asked_spread() {
     let (w, h) = (100u32, 100u32);

@@ -282,12 +282,6 @@ fn presets_carry_densefusions_numbers() {
             c
         );
     }
-    let jitter = df
-        .clone()
-        .with_augment(pam_train::seg::SegAugmentConfig::new().with_color_jitter(true));
-    let err = jitter
-        .validate(Path::new("config.json"), 21)
-        .unwrap_err()
-        .to_string();
-    assert!(err.contains("color_jitter"), "{err}");
+    // DenseFusion jitters its segmentation frames; the CPU preset does not.
+    assert!(df.augment.color_jitter && !quick.augment.color_jitter);
 }

@@ -12,7 +12,7 @@ use rayon::prelude::*;
 use scenes::Pose;
 use scenes::bop::{DepthMm, GtEntry, GtInfo};
 
-use crate::accel::SceneAccel;
+use crate::accel::{LANES, PACKET_COLS, PACKET_ROWS, RayPacket, SceneAccel};
 use crate::camera::Camera;
 use crate::gbuffer::GBuffer;
 
@@ -135,19 +135,42 @@ impl Silhouette {
         }
         let cols = (u1 - u0 + 1) as usize;
         let c2w = camera.camera_to_world();
-        let hits = (v0..=v1)
-            .into_par_iter()
-            .flat_map_iter(|v| {
-                let c2w = &c2w;
-                (u0..=u1).map(move |u| {
-                    // Where the object is visible its silhouette is known without a ray.
-                    let in_image = u >= 0 && v >= 0 && u < w && v < h;
-                    (in_image
-                        && gbuffer.instance[gbuffer.index(u as u32, v as u32)] as usize == instance)
-                        || accel.hits_instance(instance, &camera.ray(c2w, u as f64, v as f64))
-                })
-            })
-            .collect();
+        let rows = (v1 - v0 + 1) as usize;
+        let mut hits = vec![false; rows * cols];
+        // Rays go in packets of up to one block of pixels, minus those where the object is visible:
+        // there its silhouette is known without a ray.
+        hits.par_chunks_mut(cols * PACKET_ROWS as usize)
+            .enumerate()
+            .for_each(|(band, out)| {
+                let vb = v0 + (PACKET_ROWS as usize * band) as i64;
+                let band_rows = out.len() / cols;
+                for cu in (0..cols).step_by(PACKET_COLS as usize) {
+                    let mut slots = [0usize; LANES];
+                    let mut rays = Vec::with_capacity(LANES);
+                    for dv in 0..band_rows {
+                        for du in 0..(PACKET_COLS as usize).min(cols - cu) {
+                            let (u, v) = (u0 + (cu + du) as i64, vb + dv as i64);
+                            let k = dv * cols + cu + du;
+                            let in_image = u >= 0 && v >= 0 && u < w && v < h;
+                            if in_image
+                                && gbuffer.instance[gbuffer.index(u as u32, v as u32)] as usize
+                                    == instance
+                            {
+                                out[k] = true;
+                            } else {
+                                slots[rays.len()] = k;
+                                rays.push(camera.ray(&c2w, u as f64, v as f64));
+                            }
+                        }
+                    }
+                    if !rays.is_empty() {
+                        let hit = accel.hits_instance_packet(instance, &RayPacket::new(&rays));
+                        for (&k, &h) in slots.iter().zip(&hit).take(rays.len()) {
+                            out[k] = h;
+                        }
+                    }
+                }
+            });
         Silhouette { u0, v0, cols, hits }
     }
 

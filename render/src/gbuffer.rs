@@ -6,7 +6,7 @@
 use glam::Vec3;
 use rayon::prelude::*;
 
-use crate::accel::{Hit, SceneAccel, ScreenBins};
+use crate::accel::{Hit, LANES, PACKET_COLS, PACKET_ROWS, RayPacket, SceneAccel, ScreenBins};
 use crate::camera::Camera;
 
 /// Instance id of pixels that hit nothing.
@@ -32,12 +32,27 @@ impl GBuffer {
         let c2w = camera.camera_to_world();
         let bins = ScreenBins::new(accel, camera);
         let mut hits: Vec<Option<Hit>> = vec![None; (w * h) as usize];
-        hits.par_chunks_mut(w.max(1) as usize)
+        // Pixels go in blocks of PACKET_COLS x PACKET_ROWS, one packet each (a block never
+        // straddles a 16-pixel screen tile).
+        hits.par_chunks_mut((w.max(1) * PACKET_ROWS) as usize)
             .enumerate()
-            .for_each(|(v, row)| {
-                for (u, out) in row.iter_mut().enumerate() {
-                    let ray = camera.ray(&c2w, u as f64, v as f64);
-                    *out = bins.closest(accel, u as u32, v as u32, &ray);
+            .for_each(|(band, rows)| {
+                let v0 = band as u32 * PACKET_ROWS;
+                let rows_here = (rows.len() / w.max(1) as usize) as u32;
+                for u0 in (0..w).step_by(PACKET_COLS as usize) {
+                    let mut pixels = [(0u32, 0u32); LANES];
+                    let mut rays = Vec::with_capacity(LANES);
+                    for dv in 0..rows_here {
+                        for du in 0..PACKET_COLS.min(w - u0) {
+                            let (u, v) = (u0 + du, v0 + dv);
+                            pixels[rays.len()] = (u, v);
+                            rays.push(camera.ray(&c2w, u as f64, v as f64));
+                        }
+                    }
+                    let found = bins.closest_packet(accel, u0, v0, &RayPacket::new(&rays));
+                    for (&(u, v), hit) in pixels.iter().zip(found).take(rays.len()) {
+                        rows[((v - v0) * w + u) as usize] = hit;
+                    }
                 }
             });
         let depth_mm = hits.iter().map(|h| h.map_or(0.0, |h| h.t)).collect();

@@ -11,6 +11,8 @@ use obvhs::rt_triangle::RtTriangle;
 use obvhs::triangle::Triangle;
 use scenes::Mesh;
 
+use super::packet::{self, LANES, NO_PRIM, Query, RayPacket};
+
 /// A mesh's BVH with its triangles stored in BVH order, so the traversal's primitive id
 /// indexes them directly.
 pub struct Blas {
@@ -19,6 +21,8 @@ pub struct Blas {
     /// BVH order -> triangle index in the source mesh.
     mesh_triangle: Vec<u32>,
     bounds: obvhs::aabb::Aabb,
+    /// Tree depth; packets need it within the fixed stack.
+    depth: usize,
 }
 
 /// A hit in a mesh's model frame.
@@ -32,9 +36,19 @@ pub struct LocalHit {
     pub uv: Vec2,
 }
 
+/// `medium_build` with 4x its reinsertion passes: a slightly better tree (packet traversal
+/// measured about 5-10 % faster on clutter frames) for a build that runs once per mesh per run.
+fn blas_params() -> BvhBuildParams {
+    BvhBuildParams {
+        reinsertion_batch_ratio: 0.2,
+        ..BvhBuildParams::medium_build()
+    }
+}
+
 impl Blas {
     /// Builds the BVH of `mesh` (positions in mm). `medium_build` measured the best trade-off
-    /// between build time and traversal speed on YCB-sized meshes (renderer.md 1.7).
+    /// between build time and traversal speed on YCB-sized meshes (renderer.md 1.7); see
+    /// [`blas_params`].
     pub fn build(mesh: &Mesh) -> Blas {
         let tris: Vec<Triangle> = mesh
             .triangles
@@ -49,11 +63,7 @@ impl Blas {
             })
             .collect();
         // No spatial pre-splits (medium_build has none), so primitive_indices is a permutation.
-        let bvh = build_bvh2_from_tris(
-            &tris,
-            BvhBuildParams::medium_build(),
-            &mut Duration::default(),
-        );
+        let bvh = build_bvh2_from_tris(&tris, blas_params(), &mut Duration::default());
         let triangles = bvh
             .primitive_indices
             .iter()
@@ -63,11 +73,13 @@ impl Blas {
         let bounds = tris
             .iter()
             .fold(obvhs::aabb::Aabb::empty(), |b, t| b.union(&t.aabb()));
+        let depth = packet::tree_depth(&bvh.nodes);
         Blas {
             bvh,
             triangles,
             mesh_triangle,
             bounds,
+            depth,
         }
     }
 
@@ -102,5 +114,42 @@ impl Blas {
         !self
             .bvh
             .ray_traverse_miss(*ray, |r, id| self.triangles[id].intersect(r))
+    }
+
+    /// [`Blas::closest`] for every active lane of `packet` (model frame), in one traversal.
+    pub fn closest_packet(&self, packet: &RayPacket) -> [Option<LocalHit>; LANES] {
+        let mut out = [None; LANES];
+        if self.depth > packet::MAX_STACK {
+            for (o, (r, &a)) in out.iter_mut().zip(packet.rays.iter().zip(&packet.active)) {
+                *o = if a { self.closest(r) } else { None };
+            }
+            return out;
+        }
+        let (prim, t) = packet::traverse(&self.bvh.nodes, &self.triangles, packet, Query::Closest);
+        for i in 0..LANES {
+            if prim[i] != NO_PRIM {
+                let id = prim[i] as usize;
+                out[i] = Some(LocalHit {
+                    t: t[i],
+                    triangle: self.mesh_triangle[id],
+                    uv: self.triangles[id].compute_barycentric(&packet.rays[i]),
+                });
+            }
+        }
+        out
+    }
+
+    /// [`Blas::occluded`] for every active lane of `packet` (model frame); inactive lanes
+    /// report false.
+    pub fn occluded_packet(&self, packet: &RayPacket) -> [bool; LANES] {
+        if self.depth > packet::MAX_STACK {
+            let mut out = [false; LANES];
+            for (o, (r, &a)) in out.iter_mut().zip(packet.rays.iter().zip(&packet.active)) {
+                *o = a && self.occluded(r);
+            }
+            return out;
+        }
+        let (prim, _) = packet::traverse(&self.bvh.nodes, &self.triangles, packet, Query::Any);
+        prim.map(|p| p != NO_PRIM)
     }
 }

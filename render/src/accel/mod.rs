@@ -6,9 +6,11 @@
 //! parameter `t`, so hits are comparable across instances. All lengths are millimetres.
 
 mod blas;
+mod packet;
 mod screen_bins;
 mod tlas;
 
 pub use blas::{Blas, LocalHit};
+pub use packet::{LANES, PACKET_COLS, PACKET_ROWS, RayPacket};
 pub use screen_bins::ScreenBins;
 pub use tlas::{Hit, Instance, SceneAccel};

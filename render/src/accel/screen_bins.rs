@@ -9,11 +9,14 @@
 
 use obvhs::ray::Ray;
 
-use super::{Hit, SceneAccel};
+use super::{Hit, LANES, RayPacket, SceneAccel};
 use crate::camera::Camera;
 
 /// Tile side in pixels.
 const TILE: u32 = 16;
+// A packet's pixel block must lie inside one tile.
+const _: () =
+    assert!(TILE.is_multiple_of(super::PACKET_COLS) && TILE.is_multiple_of(super::PACKET_ROWS));
 
 /// Per-tile candidate lists for one camera.
 pub struct ScreenBins {
@@ -66,6 +69,39 @@ impl ScreenBins {
             {
                 r.tmax = h.t;
                 best = Some(h);
+            }
+        }
+        best
+    }
+
+    /// [`ScreenBins::closest`] for a packet of camera rays whose pixels all lie in the tile of
+    /// pixel `(u, v)`, in one traversal per candidate instance.
+    pub fn closest_packet(
+        &self,
+        accel: &SceneAccel,
+        u: u32,
+        v: u32,
+        packet: &RayPacket,
+    ) -> [Option<Hit>; LANES] {
+        let bin = &self.bins[((v / TILE) * self.tiles_x + u / TILE) as usize];
+        let mut best: [Option<Hit>; LANES] = [None; LANES];
+        let mut p = *packet;
+        for &(inst, z_near) in bin {
+            let farthest = (0..LANES)
+                .filter(|&i| p.active[i])
+                .map(|i| p.rays[i].tmax)
+                .fold(f32::NEG_INFINITY, f32::max);
+            if z_near > farthest {
+                break;
+            }
+            let hits = accel.closest_on_packet(inst as usize, &p);
+            for (i, h) in hits.into_iter().enumerate() {
+                if let Some(h) = h
+                    && h.t < p.rays[i].tmax
+                {
+                    p.rays[i].tmax = h.t;
+                    best[i] = Some(h);
+                }
             }
         }
         best

@@ -9,7 +9,7 @@ use obvhs::bvh2::Bvh2;
 use obvhs::bvh2::builder::build_bvh2;
 use obvhs::ray::{Ray, RayHit};
 
-use super::Blas;
+use super::{Blas, LANES, RayPacket};
 
 /// One placed copy of a mesh.
 #[derive(Debug, Clone, Copy)]
@@ -131,9 +131,57 @@ impl<'a> SceneAccel<'a> {
             })
     }
 
+    /// [`SceneAccel::closest_on`] for every active lane of `packet` (world frame).
+    pub fn closest_on_packet(&self, instance: usize, packet: &RayPacket) -> [Option<Hit>; LANES] {
+        let local = packet.transformed(&self.world_to_model[instance]);
+        self.blases[self.instances[instance].blas]
+            .closest_packet(&local)
+            .map(|h| {
+                h.map(|h| Hit {
+                    t: h.t,
+                    instance: instance as u32,
+                    triangle: h.triangle,
+                    uv: h.uv,
+                })
+            })
+    }
+
+    /// [`SceneAccel::hits_instance`] for every active lane of `packet` (world frame).
+    pub fn hits_instance_packet(&self, instance: usize, packet: &RayPacket) -> [bool; LANES] {
+        let local = packet.transformed(&self.world_to_model[instance]);
+        self.blases[self.instances[instance].blas].occluded_packet(&local)
+    }
+
     /// Whether `ray` hits instance `instance` at all (any hit, cheaper than the closest).
     pub fn hits_instance(&self, instance: usize, ray: &Ray) -> bool {
         self.blases[self.instances[instance].blas].occluded(&self.to_model(instance, ray))
+    }
+
+    /// [`SceneAccel::occluded`] for every active lane of `packet` (world frame); inactive
+    /// lanes report false. Instances are visited in order, each by the lanes that enter its
+    /// box and are not yet blocked (an any-hit answer does not depend on the order).
+    pub fn occluded_packet(&self, packet: &RayPacket) -> [bool; LANES] {
+        let mut blocked = [false; LANES];
+        let mut open = packet.active;
+        for (inst, bounds) in self.world_bounds.iter().enumerate() {
+            let mut lanes = *packet;
+            for ((a, &o), r) in lanes.active.iter_mut().zip(&open).zip(&packet.rays) {
+                *a = o && bounds.intersect_ray(r) < r.tmax;
+            }
+            if !lanes.active.contains(&true) {
+                continue;
+            }
+            let local = lanes.transformed(&self.world_to_model[inst]);
+            let hit = self.blases[self.instances[inst].blas].occluded_packet(&local);
+            for ((b, o), h) in blocked.iter_mut().zip(open.iter_mut()).zip(hit) {
+                *b |= h;
+                *o &= !h;
+            }
+            if !open.contains(&true) {
+                break;
+            }
+        }
+        blocked
     }
 
     /// Whether any instance blocks `ray` within its range (shadow rays).

@@ -79,25 +79,42 @@ fn light_point(light: &Light, xi: Vec2, towards: Vec3) -> (Vec3, f32) {
     }
 }
 
-/// Radiance reflected towards the viewer from all `lights` (shadowed if `shadows`).
+/// One light sample of a shaded point: what it adds unless `shadow` is blocked.
+#[derive(Debug, Clone, Copy)]
+pub struct LightSample {
+    /// Reflected radiance from this sample, before the light's scale.
+    pub value: Vec3,
+    /// The segment to the light that must be clear (`None` when shadows are off).
+    pub shadow: Option<Ray>,
+}
+
+/// The samples of one light, in the order [`gather`] pushed them.
+#[derive(Debug, Clone, Copy)]
+pub struct LightGroup {
+    pub scale: Vec3,
+    pub samples: u32,
+}
+
+/// The light samples of `point` (shadow rays left open), appended to `samples` with one
+/// entry per light in `groups`. [`resolve`] adds them up once the shadow rays are answered;
+/// splitting the two lets neighbouring pixels' shadow rays be traced together.
 #[allow(clippy::too_many_arguments)]
-pub fn direct(
-    accel: &SceneAccel,
+pub fn gather(
     lights: &[Light],
     point: &SurfacePoint,
     brdf: &Brdf,
     shadows: bool,
     strata: &LightStrata,
     sampler: &mut Sampler,
-) -> Vec3 {
-    let mut total = Vec3::ZERO;
+    samples: &mut Vec<LightSample>,
+    groups: &mut Vec<LightGroup>,
+) {
     for (k, light) in lights.iter().enumerate() {
         let area = matches!(light.shape, LightShape::Area { .. });
         let n = if area { strata.per_sample.max(1) } else { 1 };
         let count = strata.samples.max(1) * n;
         let rotation = (mix64(strata.rotation.wrapping_add(k as u64)) % count as u64) as u32;
-        let scale = light.colour * light.intensity.max(0.0) / n as f32;
-        let mut sum = Vec3::ZERO;
+        let first = samples.len();
         for j in 0..n {
             let xi = if area {
                 let stratum = (strata.sample * n + j + rotation) % count;
@@ -121,17 +138,66 @@ pub fn direct(
             if f == Vec3::ZERO {
                 continue;
             }
-            if shadows {
-                // Parameter 1 is the light itself; lights are not geometry, so the whole
-                // segment must be clear.
-                let ray = Ray::new(Vec3A::from(point.origin), Vec3A::from(to_light), 0.0, 1.0);
-                if accel.occluded(&ray) {
-                    continue;
-                }
-            }
-            sum += f * (emit * 1.0e6 / d2);
+            // Parameter 1 is the light itself; lights are not geometry, so the whole segment
+            // must be clear.
+            let shadow = shadows
+                .then(|| Ray::new(Vec3A::from(point.origin), Vec3A::from(to_light), 0.0, 1.0));
+            samples.push(LightSample {
+                value: f * (emit * 1.0e6 / d2),
+                shadow,
+            });
         }
-        total += sum * scale;
+        groups.push(LightGroup {
+            scale: light.colour * light.intensity.max(0.0) / n as f32,
+            samples: (samples.len() - first) as u32,
+        });
+    }
+}
+
+/// The direct radiance of gathered samples; `blocked[i]` says whether sample `i`'s shadow
+/// ray hit something.
+pub fn resolve(samples: &[LightSample], groups: &[LightGroup], blocked: &[bool]) -> Vec3 {
+    let mut total = Vec3::ZERO;
+    let mut i = 0;
+    for g in groups {
+        let mut sum = Vec3::ZERO;
+        for _ in 0..g.samples {
+            if !blocked[i] {
+                sum += samples[i].value;
+            }
+            i += 1;
+        }
+        total += sum * g.scale;
     }
     total
+}
+
+/// Radiance reflected towards the viewer from all `lights` (shadowed if `shadows`), for one
+/// point on its own: [`gather`], one shadow ray at a time, [`resolve`].
+#[allow(clippy::too_many_arguments)]
+pub fn direct(
+    accel: &SceneAccel,
+    lights: &[Light],
+    point: &SurfacePoint,
+    brdf: &Brdf,
+    shadows: bool,
+    strata: &LightStrata,
+    sampler: &mut Sampler,
+) -> Vec3 {
+    let (mut samples, mut groups) = (Vec::new(), Vec::new());
+    gather(
+        lights,
+        point,
+        brdf,
+        shadows,
+        strata,
+        sampler,
+        &mut samples,
+        &mut groups,
+    );
+    let blocked: Vec<bool> = samples
+        .iter()
+        .map(|s| s.shadow.is_some_and(|r| accel.occluded(&r)))
+        .collect();
+    resolve(&samples, &groups, &blocked)
 }

@@ -23,7 +23,7 @@ use obvhs::ray::Ray;
 use rayon::prelude::*;
 use scenes::{Error, Result};
 
-use crate::accel::{Hit, SceneAccel};
+use crate::accel::{Hit, LANES, PACKET_COLS, PACKET_ROWS, RayPacket, SceneAccel};
 use crate::gbuffer::{GBuffer, shading_normal};
 use crate::scene::{ShadingInstance, View};
 use lights::{LightStrata, SurfacePoint};
@@ -153,60 +153,181 @@ pub fn shade_view(
     if w == 0 {
         return Ok(out);
     }
-    out.par_chunks_mut(w as usize)
+    // Pixels are shaded in packet-sized blocks so that the blocks' shadow rays towards one light
+    // sample go through the scene as one packet.
+    out.par_chunks_mut((w * PACKET_ROWS) as usize)
         .enumerate()
-        .for_each(|(v, row)| {
-            for (u, px) in row.iter_mut().enumerate() {
-                *px = shade_pixel(&ctx, gbuffer, &c2w, u as u32, v as u32);
+        .for_each(|(band, rows)| {
+            let v0 = band as u32 * PACKET_ROWS;
+            let band_rows = (rows.len() / w as usize) as u32;
+            let mut block = Block::default();
+            for u0 in (0..w).step_by(PACKET_COLS as usize) {
+                block.clear();
+                for dv in 0..band_rows {
+                    for du in 0..PACKET_COLS.min(w - u0) {
+                        block.add_pixel(&ctx, gbuffer, &c2w, u0 + du, v0 + dv);
+                    }
+                }
+                block.trace_shadows(ctx.accel);
+                for (k, &(u, v)) in block.pixels.iter().enumerate() {
+                    rows[((v - v0) * w + u) as usize] = block.radiance(k, &ctx);
+                }
             }
         });
     Ok(out)
 }
 
-fn shade_pixel(ctx: &Context, g: &GBuffer, c2w: &glam::Affine3A, u: u32, v: u32) -> Vec3 {
-    let i = g.index(u, v);
-    let spp = ctx.settings.samples_per_pixel.max(1);
-    let camera = &ctx.view.camera;
-    // One word per pixel decorrelates the light and AO strata of neighbouring pixels.
-    let rotation = hash3(ctx.seed, i as u64, u64::MAX);
-    let mut sum = Vec3::ZERO;
-    for s in 0..spp {
-        let mut sampler = Sampler::new(ctx.seed, i as u64, s as u64);
-        let (ray, hit) = if s == 0 {
-            (camera.ray(c2w, u as f64, v as f64), g.hits[i])
-        } else {
-            let o = stratified(s - 1, spp - 1, sampler.next_2d()) - 0.5;
-            let ray = camera.ray(c2w, u as f64 + o.x as f64, v as f64 + o.y as f64);
-            (ray, ctx.accel.closest(&ray))
-        };
-        let strata = LightStrata {
-            sample: s,
-            samples: spp,
-            per_sample: ctx.settings.area_light_samples.max(1),
-            rotation,
-        };
-        sum += shade_hit(ctx, &ray, hit, &strata, &mut sampler);
-    }
-    sum * (ctx.settings.exposure / spp as f32)
+/// A pixel sample's radiance with its shadow rays still open.
+struct PendingSample {
+    /// The radiance without direct light (all of it when `groups` is empty and not `lit`).
+    base: Vec3,
+    /// Whether direct light is added (false for the background and unshadeable hits).
+    lit: bool,
+    /// Its light samples and groups in the block's lists.
+    samples: std::ops::Range<usize>,
+    groups: std::ops::Range<usize>,
 }
 
-/// The radiance along `ray`, whose closest hit is `hit`.
+/// The pixels of one block, shaded up to their shadow rays, then resolved.
+#[derive(Default)]
+struct Block {
+    pixels: Vec<(u32, u32)>,
+    /// Per pixel, its pixel samples in `pending`.
+    pixel_samples: Vec<std::ops::Range<usize>>,
+    pending: Vec<PendingSample>,
+    samples: Vec<lights::LightSample>,
+    groups: Vec<lights::LightGroup>,
+    blocked: Vec<bool>,
+}
+
+impl Block {
+    fn clear(&mut self) {
+        self.pixels.clear();
+        self.pixel_samples.clear();
+        self.pending.clear();
+        self.samples.clear();
+        self.groups.clear();
+        self.blocked.clear();
+    }
+
+    /// Shades every sample of pixel `(u, v)` up to its shadow rays.
+    fn add_pixel(&mut self, ctx: &Context, g: &GBuffer, c2w: &glam::Affine3A, u: u32, v: u32) {
+        let i = g.index(u, v);
+        let spp = ctx.settings.samples_per_pixel.max(1);
+        let camera = &ctx.view.camera;
+        // One word per pixel decorrelates the light and AO strata of neighbouring pixels.
+        let rotation = hash3(ctx.seed, i as u64, u64::MAX);
+        let first = self.pending.len();
+        for s in 0..spp {
+            let mut sampler = Sampler::new(ctx.seed, i as u64, s as u64);
+            let (ray, hit) = if s == 0 {
+                (camera.ray(c2w, u as f64, v as f64), g.hits[i])
+            } else {
+                let o = stratified(s - 1, spp - 1, sampler.next_2d()) - 0.5;
+                let ray = camera.ray(c2w, u as f64 + o.x as f64, v as f64 + o.y as f64);
+                (ray, ctx.accel.closest(&ray))
+            };
+            let strata = LightStrata {
+                sample: s,
+                samples: spp,
+                per_sample: ctx.settings.area_light_samples.max(1),
+                rotation,
+            };
+            let (samples0, groups0) = (self.samples.len(), self.groups.len());
+            let (base, lit) = shade_hit(
+                ctx,
+                &ray,
+                hit,
+                &strata,
+                &mut sampler,
+                &mut self.samples,
+                &mut self.groups,
+            );
+            self.pending.push(PendingSample {
+                base,
+                lit,
+                samples: samples0..self.samples.len(),
+                groups: groups0..self.groups.len(),
+            });
+        }
+        self.pixels.push((u, v));
+        self.pixel_samples.push(first..self.pending.len());
+    }
+
+    /// Traces the open shadow rays: the k-th light sample of every pixel in one packet.
+    fn trace_shadows(&mut self, accel: &SceneAccel) {
+        self.blocked = vec![false; self.samples.len()];
+        let ranges: Vec<std::ops::Range<usize>> = self
+            .pixel_samples
+            .iter()
+            .map(|p| {
+                let (a, b) = (&self.pending[p.start], &self.pending[p.end - 1]);
+                a.samples.start..b.samples.end
+            })
+            .collect();
+        let longest = ranges.iter().map(|r| r.len()).max().unwrap_or(0);
+        for k in 0..longest {
+            let mut slots = [0usize; LANES];
+            let mut rays = Vec::with_capacity(LANES);
+            for r in &ranges {
+                let j = r.start + k;
+                if j < r.end
+                    && let Some(ray) = self.samples[j].shadow
+                {
+                    slots[rays.len()] = j;
+                    rays.push(ray);
+                }
+            }
+            // A block has at most LANES pixels, so one packet holds them all.
+            let hit = accel.occluded_packet(&RayPacket::new(&rays));
+            for (&j, &h) in slots.iter().zip(&hit).take(rays.len()) {
+                self.blocked[j] = h;
+            }
+        }
+    }
+
+    /// The finished radiance of the block's `k`-th pixel.
+    fn radiance(&self, k: usize, ctx: &Context) -> Vec3 {
+        let range = self.pixel_samples[k].clone();
+        let spp = range.len().max(1);
+        let mut sum = Vec3::ZERO;
+        for p in &self.pending[range] {
+            sum += if p.lit {
+                p.base
+                    + lights::resolve(
+                        &self.samples[p.samples.clone()],
+                        &self.groups[p.groups.clone()],
+                        &self.blocked[p.samples.clone()],
+                    )
+            } else {
+                p.base
+            };
+        }
+        sum * (ctx.settings.exposure / spp as f32)
+    }
+}
+
+/// The radiance along `ray`, whose closest hit is `hit`, without its direct light: that is
+/// gathered into `samples` and `groups` with the shadow rays open. Returns the rest of the
+/// radiance and whether direct light is to be added.
 fn shade_hit(
     ctx: &Context,
     ray: &Ray,
     hit: Option<Hit>,
     strata: &LightStrata,
     sampler: &mut Sampler,
-) -> Vec3 {
+    samples: &mut Vec<lights::LightSample>,
+    groups: &mut Vec<lights::LightGroup>,
+) -> (Vec3, bool) {
     let Some(hit) = hit else {
-        return ctx.background;
+        return (ctx.background, false);
     };
     let Some(inst) = ctx.instances.get(hit.instance as usize) else {
-        return ctx.background;
+        return (ctx.background, false);
     };
     let mesh = inst.mesh;
     let Some(tri) = mesh.triangles.get(hit.triangle as usize) else {
-        return ctx.background;
+        return (ctx.background, false);
     };
     let [p0, p1, p2] = tri.map(|i| mesh.positions[i as usize]);
     let dir = Vec3::from(ray.direction);
@@ -256,14 +377,15 @@ fn shade_hit(
     } else {
         1.0
     };
-    let direct = lights::direct(
-        ctx.accel,
+    lights::gather(
         &ctx.view.lights,
         &point,
         &brdf,
         ctx.settings.shadows,
         strata,
         sampler,
+        samples,
+        groups,
     );
-    albedo * ctx.view.ambient * ao + direct
+    (albedo * ctx.view.ambient * ao, true)
 }

@@ -120,8 +120,12 @@ impl Blas {
     pub fn closest_packet(&self, packet: &RayPacket) -> [Option<LocalHit>; LANES] {
         let mut out = [None; LANES];
         if self.depth > packet::MAX_STACK {
-            for (o, (r, &a)) in out.iter_mut().zip(packet.rays.iter().zip(&packet.active)) {
-                *o = if a { self.closest(r) } else { None };
+            for (i, o) in out.iter_mut().enumerate() {
+                *o = if packet.active[i] {
+                    self.closest(&packet.ray(i))
+                } else {
+                    None
+                };
             }
             return out;
         }
@@ -132,7 +136,7 @@ impl Blas {
                 out[i] = Some(LocalHit {
                     t: t[i],
                     triangle: self.mesh_triangle[id],
-                    uv: self.triangles[id].compute_barycentric(&packet.rays[i]),
+                    uv: self.triangles[id].compute_barycentric(&packet.ray(i)),
                 });
             }
         }
@@ -144,8 +148,8 @@ impl Blas {
     pub fn occluded_packet(&self, packet: &RayPacket) -> [bool; LANES] {
         if self.depth > packet::MAX_STACK {
             let mut out = [false; LANES];
-            for (o, (r, &a)) in out.iter_mut().zip(packet.rays.iter().zip(&packet.active)) {
-                *o = a && self.occluded(r);
+            for (i, o) in out.iter_mut().enumerate() {
+                *o = packet.active[i] && self.occluded(&packet.ray(i));
             }
             return out;
         }

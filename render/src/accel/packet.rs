@@ -8,6 +8,9 @@
 //! closest `t` a single ray does; only the order in which equal-`t` triangles (a shared edge)
 //! are met can differ.
 
+// Lane loops index several arrays in step: that is the form LLVM turns into SIMD.
+#![allow(clippy::needless_range_loop)]
+
 use glam::{Affine3A, Vec3A};
 use obvhs::bvh2::node::Bvh2Node;
 use obvhs::ray::Ray;
@@ -28,11 +31,18 @@ pub const NO_PRIM: u32 = u32::MAX;
 
 type Lanes = [f32; LANES];
 
-/// Up to [`LANES`] rays in structure-of-arrays form. Inactive lanes never hit anything.
+/// Up to [`LANES`] rays in structure-of-arrays form (one array per coordinate, as the
+/// kernels read them). Inactive lanes never hit anything.
 #[derive(Debug, Clone, Copy)]
 pub struct RayPacket {
-    pub rays: [Ray; LANES],
-    /// Which lanes carry a ray.
+    o: [Lanes; 3],
+    d: [Lanes; 3],
+    /// obvhs's `safe_inverse` of `d`, per axis.
+    inv: [Lanes; 3],
+    tmin: Lanes,
+    /// Each lane's far end; traversal shortens it to the closest hit.
+    pub tmax: Lanes,
+    /// Which lanes carry a ray (in a traversal: which are still looking).
     pub active: [bool; LANES],
 }
 
@@ -40,102 +50,112 @@ impl RayPacket {
     /// A packet of `rays` (at most [`LANES`]); missing lanes are inactive.
     pub fn new(rays: &[Ray]) -> RayPacket {
         assert!(rays.len() <= LANES, "a packet holds at most {LANES} rays");
-        let filler = Ray::new(Vec3A::ZERO, Vec3A::Z, 0.0, f32::INFINITY);
         let mut p = RayPacket {
-            rays: [filler; LANES],
-            active: [false; LANES],
-        };
-        for (i, r) in rays.iter().enumerate() {
-            p.rays[i] = *r;
-            p.active[i] = true;
-        }
-        p
-    }
-
-    /// The same rays under a rigid transform, computed exactly as a single ray's change of
-    /// frame is (so each lane equals its single-ray counterpart bit for bit).
-    pub fn transformed(&self, m: &Affine3A) -> RayPacket {
-        let mut out = *self;
-        for (o, r) in out.rays.iter_mut().zip(&self.rays) {
-            *o = Ray::new(
-                m.transform_point3a(r.origin),
-                m.transform_vector3a(r.direction),
-                r.tmin,
-                r.tmax,
-            );
-        }
-        out
-    }
-}
-
-/// The packet in the form the kernels read: one array per coordinate.
-struct Soa {
-    o: [Lanes; 3],
-    d: [Lanes; 3],
-    inv: [Lanes; 3],
-    tmin: Lanes,
-    tmax: Lanes,
-    /// Lanes still looking: active and, for any-hit queries, not yet blocked.
-    live: [bool; LANES],
-}
-
-impl Soa {
-    fn new(p: &RayPacket) -> Soa {
-        let mut s = Soa {
             o: [[0.0; LANES]; 3],
             d: [[0.0; LANES]; 3],
             inv: [[0.0; LANES]; 3],
             tmin: [0.0; LANES],
             tmax: [0.0; LANES],
-            live: p.active,
+            active: [false; LANES],
         };
-        for (i, r) in p.rays.iter().enumerate() {
+        // Idle lanes look along +z, like obvhs's default ray, so they hold no NaN.
+        p.d[2] = [1.0; LANES];
+        p.inv[2] = [1.0; LANES];
+        for (i, r) in rays.iter().enumerate() {
             for a in 0..3 {
-                s.o[a][i] = r.origin[a];
-                s.d[a][i] = r.direction[a];
-                s.inv[a][i] = r.inv_direction[a];
+                p.o[a][i] = r.origin[a];
+                p.d[a][i] = r.direction[a];
+                p.inv[a][i] = r.inv_direction[a];
             }
-            s.tmin[i] = r.tmin;
-            s.tmax[i] = r.tmax;
+            p.tmin[i] = r.tmin;
+            p.tmax[i] = r.tmax;
+            p.active[i] = true;
         }
-        s
+        p
     }
 
-    /// obvhs's slab test in every lane: which live lanes enter the box before their `tmax`,
-    /// and the nearest entry among them (infinity when none does).
+    /// Lane `i` as a single ray.
+    pub fn ray(&self, i: usize) -> Ray {
+        Ray {
+            origin: Vec3A::new(self.o[0][i], self.o[1][i], self.o[2][i]),
+            direction: Vec3A::new(self.d[0][i], self.d[1][i], self.d[2][i]),
+            inv_direction: Vec3A::new(self.inv[0][i], self.inv[1][i], self.inv[2][i]),
+            tmin: self.tmin[i],
+            tmax: self.tmax[i],
+        }
+    }
+
+    /// The same rays under a rigid transform. Every lane is computed as glam transforms a
+    /// single ray's origin and direction and obvhs inverts the direction, operation for
+    /// operation, so each lane equals its single-ray counterpart bit for bit.
+    pub fn transformed(&self, m: &Affine3A) -> RayPacket {
+        pulp::Arch::new().dispatch(Transform { packet: self, m })
+    }
+
     #[inline(always)]
-    fn enter(&self, node: &Bvh2Node) -> (u32, f32) {
+    fn transformed_generic(&self, m: &Affine3A) -> RayPacket {
+        let mut out = RayPacket {
+            o: [[0.0; LANES]; 3],
+            d: [[0.0; LANES]; 3],
+            inv: [[0.0; LANES]; 3],
+            tmin: self.tmin,
+            tmax: self.tmax,
+            active: self.active,
+        };
+        let (x, y, z, t) = (
+            m.matrix3.x_axis,
+            m.matrix3.y_axis,
+            m.matrix3.z_axis,
+            m.translation,
+        );
+        for a in 0..3 {
+            for i in 0..LANES {
+                // glam: x_axis * v.x + y_axis * v.y + z_axis * v.z (+ translation).
+                out.o[a][i] =
+                    x[a] * self.o[0][i] + y[a] * self.o[1][i] + z[a] * self.o[2][i] + t[a];
+                let d = x[a] * self.d[0][i] + y[a] * self.d[1][i] + z[a] * self.d[2][i];
+                out.d[a][i] = d;
+                // obvhs's safe_inverse.
+                out.inv[a][i] = if d.abs() <= f32::EPSILON {
+                    d.signum() / f32::EPSILON
+                } else {
+                    1.0 / d
+                };
+            }
+        }
+        out
+    }
+
+    /// obvhs's slab test in every lane against the far ends `tmax`: each lane's entry
+    /// distance, infinity where it misses (an idle lane's `tmax` of minus infinity makes it
+    /// miss everything), and the nearest entry of all (infinity when none enters).
+    #[inline(always)]
+    fn enter(&self, node: &Bvh2Node, tmax: &Lanes) -> (Lanes, f32) {
         let (lo, hi) = (node.aabb().min, node.aabb().max);
-        let mut near = [0.0f32; LANES];
-        let mut far = [0.0f32; LANES];
-        for i in 0..LANES {
-            let mut n = f32::NEG_INFINITY;
-            let mut f = f32::INFINITY;
-            for a in 0..3 {
-                let t1 = (lo[a] - self.o[a][i]) * self.inv[a][i];
-                let t2 = (hi[a] - self.o[a][i]) * self.inv[a][i];
+        let mut near = [f32::NEG_INFINITY; LANES];
+        let mut far = [f32::INFINITY; LANES];
+        // Axis-outer, lane-inner: each line is one SIMD operation over the lanes.
+        for a in 0..3 {
+            let (lo, hi, o, inv) = (lo[a], hi[a], &self.o[a], &self.inv[a]);
+            for i in 0..LANES {
+                let t1 = (lo - o[i]) * inv[i];
+                let t2 = (hi - o[i]) * inv[i];
                 let (mn, mx) = if t1 < t2 { (t1, t2) } else { (t2, t1) };
-                n = if mn > n { mn } else { n };
-                f = if mx < f { mx } else { f };
+                near[i] = if mn > near[i] { mn } else { near[i] };
+                far[i] = if mx < far[i] { mx } else { far[i] };
             }
-            near[i] = n;
-            far[i] = f;
         }
-        let mut mask = 0u32;
-        let mut nearest = f32::INFINITY;
+        let mut entry = [f32::INFINITY; LANES];
         for i in 0..LANES {
-            let hit = self.live[i] && far[i] >= near[i] && far[i] >= 0.0 && near[i] < self.tmax[i];
-            mask |= (hit as u32) << i;
-            if hit && near[i] < nearest {
-                nearest = near[i];
-            }
+            let hit = (far[i] >= near[i]) & (far[i] >= 0.0) & (near[i] < tmax[i]);
+            entry[i] = if hit { near[i] } else { f32::INFINITY };
         }
-        (mask, nearest)
+        (entry, lane_min(&entry))
     }
 
-    /// `RtTriangle::intersect` in every lane: the hit's `t`, or infinity.
+    /// `RtTriangle::intersect` in every lane against `tmax`: the hit's `t`, or infinity.
     #[inline(always)]
-    fn intersect(&self, tri: &RtTriangle) -> Lanes {
+    fn intersect(&self, tri: &RtTriangle, tmax: &Lanes) -> Lanes {
         let mut out = [f32::INFINITY; LANES];
         for (i, out) in out.iter_mut().enumerate() {
             let c = [
@@ -156,14 +176,31 @@ impl Soa {
             let w = 1.0 - u - v;
             let signs = u.to_bits() | v.to_bits() | w.to_bits();
             let t = (tri.ng.x * c[0] + tri.ng.y * c[1] + tri.ng.z * c[2]) * inv_det;
-            let valid = inv_det != 0.0
-                && signs & 0x8000_0000 == 0
-                && t >= self.tmin[i]
-                && t <= self.tmax[i];
+            let valid = (inv_det != 0.0)
+                & (signs & 0x8000_0000 == 0)
+                & (t >= self.tmin[i])
+                & (t <= tmax[i]);
             *out = if valid { t } else { f32::INFINITY };
         }
         out
     }
+}
+
+/// The smallest lane, by halving (a short dependency chain of SIMD minima).
+#[inline(always)]
+fn lane_min(x: &Lanes) -> f32 {
+    const _: () = assert!(LANES == 16, "lane_min halves 16 lanes");
+    let mut m8 = [0.0f32; 8];
+    for i in 0..8 {
+        m8[i] = if x[i + 8] < x[i] { x[i + 8] } else { x[i] };
+    }
+    let mut m4 = [0.0f32; 4];
+    for i in 0..4 {
+        m4[i] = if m8[i + 4] < m8[i] { m8[i + 4] } else { m8[i] };
+    }
+    let a = if m4[2] < m4[0] { m4[2] } else { m4[0] };
+    let b = if m4[3] < m4[1] { m4[3] } else { m4[1] };
+    if b < a { b } else { a }
 }
 
 /// What a traversal looks for.
@@ -202,6 +239,21 @@ struct Traversal<'a> {
     query: Query,
 }
 
+/// [`RayPacket::transformed`] as `pulp` dispatches it.
+struct Transform<'a> {
+    packet: &'a RayPacket,
+    m: &'a Affine3A,
+}
+
+impl pulp::WithSimd for Transform<'_> {
+    type Output = RayPacket;
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) -> Self::Output {
+        self.packet.transformed_generic(self.m)
+    }
+}
+
 impl pulp::WithSimd for Traversal<'_> {
     type Output = ([u32; LANES], Lanes);
 
@@ -215,46 +267,58 @@ impl pulp::WithSimd for Traversal<'_> {
 fn traverse_generic(
     nodes: &[Bvh2Node],
     triangles: &[RtTriangle],
-    packet: &RayPacket,
+    p: &RayPacket,
     query: Query,
 ) -> ([u32; LANES], Lanes) {
-    let mut s = Soa::new(packet);
+    // Idle lanes (and, in an any-hit query, lanes already blocked) get a far end of minus
+    // infinity: no box or triangle test passes then, so no lane mask is needed.
+    let mut tmax = [0.0f32; LANES];
+    for i in 0..LANES {
+        tmax[i] = if p.active[i] {
+            p.tmax[i]
+        } else {
+            f32::NEG_INFINITY
+        };
+    }
     let mut prim = [NO_PRIM; LANES];
     let Some(root) = nodes.first() else {
-        return (prim, s.tmax);
+        return (prim, tmax);
     };
-    let (root_mask, _) = s.enter(root);
-    if root_mask == 0 {
-        return (prim, s.tmax);
+    let (root_entry, root_t) = p.enter(root, &tmax);
+    if root_t == f32::INFINITY {
+        return (prim, tmax);
     }
     if root.is_leaf() {
-        leaf(&mut s, &mut prim, triangles, root, root_mask, query);
-        return (prim, s.tmax);
+        leaf(p, &mut tmax, &mut prim, triangles, root, &root_entry, query);
+        return (prim, tmax);
     }
     let mut stack = [0u32; MAX_STACK];
     let mut depth = 0usize;
     let mut pair = root.first_index as usize;
     loop {
         let (mut near, mut far) = (&nodes[pair], &nodes[pair + 1]);
-        let (mut near_mask, near_t) = s.enter(near);
-        let (mut far_mask, far_t) = s.enter(far);
+        let (mut near_entry, mut near_t) = p.enter(near, &tmax);
+        let (mut far_entry, mut far_t) = p.enter(far, &tmax);
         if far_t < near_t {
             std::mem::swap(&mut near, &mut far);
-            std::mem::swap(&mut near_mask, &mut far_mask);
+            std::mem::swap(&mut near_entry, &mut far_entry);
+            std::mem::swap(&mut near_t, &mut far_t);
         }
-        if near_mask != 0 && near.is_leaf() {
-            if !leaf(&mut s, &mut prim, triangles, near, near_mask, query) {
+        let mut go_near = near_t != f32::INFINITY;
+        let mut go_far = far_t != f32::INFINITY;
+        if go_near && near.is_leaf() {
+            if !leaf(p, &mut tmax, &mut prim, triangles, near, &near_entry, query) {
                 break;
             }
-            near_mask = 0;
+            go_near = false;
         }
-        if far_mask != 0 && far.is_leaf() {
-            if !leaf(&mut s, &mut prim, triangles, far, far_mask, query) {
+        if go_far && far.is_leaf() {
+            if !leaf(p, &mut tmax, &mut prim, triangles, far, &far_entry, query) {
                 break;
             }
-            far_mask = 0;
+            go_far = false;
         }
-        match (near_mask != 0, far_mask != 0) {
+        match (go_near, go_far) {
             (true, true) => {
                 stack[depth] = far.first_index;
                 depth += 1;
@@ -271,32 +335,35 @@ fn traverse_generic(
             }
         }
     }
-    (prim, s.tmax)
+    (prim, tmax)
 }
 
-/// Tests a leaf's triangles in the lanes of `mask`; false once no lane is left looking.
+/// Tests a leaf's triangles in the lanes that entered its box (`entry` finite). Returns
+/// false once no lane is left looking (any-hit queries).
 #[inline(always)]
 fn leaf(
-    s: &mut Soa,
+    p: &RayPacket,
+    tmax: &mut Lanes,
     prim: &mut [u32; LANES],
     triangles: &[RtTriangle],
     node: &Bvh2Node,
-    mask: u32,
+    entry: &Lanes,
     query: Query,
 ) -> bool {
     for id in node.first_index..node.first_index + node.prim_count {
-        let t = s.intersect(&triangles[id as usize]);
+        let t = p.intersect(&triangles[id as usize], tmax);
         for i in 0..LANES {
-            if mask & (1 << i) != 0 && s.live[i] && t[i] < s.tmax[i] {
-                prim[i] = id;
-                s.tmax[i] = t[i];
-                if query == Query::Any {
-                    s.live[i] = false;
-                }
-            }
+            let take = (entry[i] != f32::INFINITY) & (t[i] < tmax[i]);
+            prim[i] = if take { id } else { prim[i] };
+            let done = if query == Query::Any {
+                f32::NEG_INFINITY
+            } else {
+                t[i]
+            };
+            tmax[i] = if take { done } else { tmax[i] };
         }
     }
-    s.live.iter().any(|&l| l)
+    query == Query::Closest || tmax.iter().any(|&t| t != f32::NEG_INFINITY)
 }
 
 /// The depth of the deepest leaf below `nodes[0]` (1 for a lone leaf, 0 when empty).
@@ -312,4 +379,93 @@ pub fn tree_depth(nodes: &[Bvh2Node]) -> usize {
         }
     }
     deepest
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use obvhs::BvhBuildParams;
+    use obvhs::bvh2::builder::build_bvh2_from_tris;
+    use obvhs::triangle::Triangle;
+    use rand::{RngExt, SeedableRng};
+
+    /// The AVX2 build (what `traverse` dispatches to on this CPU) and the baseline build of
+    /// the same kernel agree to the bit, so a dataset does not depend on the CPU it is made on.
+    #[test]
+    fn every_instruction_set_gives_the_same_bits() {
+        let mesh = scenes::procedural::builtin_shape("clamp")
+            .expect("built in")
+            .mesh;
+        let tris: Vec<Triangle> = mesh
+            .triangles
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|i| Vec3A::from(mesh.positions[i as usize]));
+                Triangle {
+                    v0: a,
+                    v1: b,
+                    v2: c,
+                }
+            })
+            .collect();
+        let bvh = build_bvh2_from_tris(
+            &tris,
+            BvhBuildParams::medium_build(),
+            &mut Default::default(),
+        );
+        let rt: Vec<RtTriangle> = bvh
+            .primitive_indices
+            .iter()
+            .map(|&i| RtTriangle::from(&tris[i as usize]))
+            .collect();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let m = Affine3A::from_rotation_translation(
+            glam::Quat::from_euler(glam::EulerRot::XYZ, 0.3, -1.1, 2.0),
+            glam::Vec3::new(12.5, -40.0, 7.25),
+        );
+        let mut hits = 0;
+        for _ in 0..300 {
+            let rays: Vec<Ray> = (0..LANES - rng.random_range(0..3))
+                .map(|_| {
+                    let o = Vec3A::new(
+                        rng.random_range(-200.0..200.0),
+                        rng.random_range(-200.0..200.0),
+                        rng.random_range(100.0..300.0),
+                    );
+                    let to = Vec3A::new(
+                        rng.random_range(-60.0..60.0),
+                        rng.random_range(-60.0..60.0),
+                        rng.random_range(-60.0..60.0),
+                    );
+                    Ray::new(o, to - o, 0.0, f32::INFINITY)
+                })
+                .collect();
+            let world = RayPacket::new(&rays);
+            let (fast, baseline) = (world.transformed(&m), world.transformed_generic(&m));
+            for a in 0..3 {
+                assert_eq!(fast.o[a].map(f32::to_bits), baseline.o[a].map(f32::to_bits));
+                assert_eq!(
+                    fast.inv[a].map(f32::to_bits),
+                    baseline.inv[a].map(f32::to_bits)
+                );
+            }
+            // A lane of the packet is the single ray transformed by glam and obvhs.
+            let single = Ray::new(
+                m.transform_point3a(rays[0].origin),
+                m.transform_vector3a(rays[0].direction),
+                0.0,
+                f32::INFINITY,
+            );
+            assert_eq!(fast.ray(0).origin, single.origin);
+            assert_eq!(fast.ray(0).inv_direction, single.inv_direction);
+            for query in [Query::Closest, Query::Any] {
+                let (p1, t1) = traverse(&bvh.nodes, &rt, &fast, query);
+                let (p2, t2) = traverse_generic(&bvh.nodes, &rt, &fast, query);
+                assert_eq!(p1, p2);
+                assert_eq!(t1.map(f32::to_bits), t2.map(f32::to_bits));
+                hits += p1.iter().filter(|&&p| p != NO_PRIM).count();
+            }
+        }
+        assert!(hits > 500, "{hits} hits");
+    }
 }

@@ -89,7 +89,7 @@ impl ScreenBins {
         for &(inst, z_near) in bin {
             let farthest = (0..LANES)
                 .filter(|&i| p.active[i])
-                .map(|i| p.rays[i].tmax)
+                .map(|i| p.tmax[i])
                 .fold(f32::NEG_INFINITY, f32::max);
             if z_near > farthest {
                 break;
@@ -97,9 +97,9 @@ impl ScreenBins {
             let hits = accel.closest_on_packet(inst as usize, &p);
             for (i, h) in hits.into_iter().enumerate() {
                 if let Some(h) = h
-                    && h.t < p.rays[i].tmax
+                    && h.t < p.tmax[i]
                 {
-                    p.rays[i].tmax = h.t;
+                    p.tmax[i] = h.t;
                     best[i] = Some(h);
                 }
             }

@@ -165,8 +165,8 @@ impl<'a> SceneAccel<'a> {
         let mut open = packet.active;
         for (inst, bounds) in self.world_bounds.iter().enumerate() {
             let mut lanes = *packet;
-            for ((a, &o), r) in lanes.active.iter_mut().zip(&open).zip(&packet.rays) {
-                *a = o && bounds.intersect_ray(r) < r.tmax;
+            for (i, a) in lanes.active.iter_mut().enumerate() {
+                *a = open[i] && bounds.intersect_ray(&packet.ray(i)) < packet.tmax[i];
             }
             if !lanes.active.contains(&true) {
                 continue;

@@ -12,6 +12,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use glam::{Affine3A, Vec3A};
+use obvhs::aabb::Aabb;
 use obvhs::bvh2::node::Bvh2Node;
 use obvhs::ray::Ray;
 use obvhs::rt_triangle::RtTriangle;
@@ -131,7 +132,26 @@ impl RayPacket {
     /// miss everything), and the nearest entry of all (infinity when none enters).
     #[inline(always)]
     fn enter(&self, node: &Bvh2Node, tmax: &Lanes) -> (Lanes, f32) {
-        let (lo, hi) = (node.aabb().min, node.aabb().max);
+        self.enter_box(node.aabb().min, node.aabb().max, tmax)
+    }
+
+    /// Which active lanes enter `aabb` before their `tmax` (obvhs's `Aabb::intersect_ray`
+    /// test, lane by lane).
+    pub fn entering(&self, aabb: &Aabb) -> [bool; LANES] {
+        let mut tmax = self.tmax;
+        for i in 0..LANES {
+            tmax[i] = if self.active[i] {
+                tmax[i]
+            } else {
+                f32::NEG_INFINITY
+            };
+        }
+        let (entry, _) = self.enter_box(aabb.min, aabb.max, &tmax);
+        entry.map(|t| t != f32::INFINITY)
+    }
+
+    #[inline(always)]
+    fn enter_box(&self, lo: Vec3A, hi: Vec3A, tmax: &Lanes) -> (Lanes, f32) {
         let mut near = [f32::NEG_INFINITY; LANES];
         let mut far = [f32::INFINITY; LANES];
         // Axis-outer, lane-inner: each line is one SIMD operation over the lanes.

@@ -164,13 +164,15 @@ impl<'a> SceneAccel<'a> {
         let mut blocked = [false; LANES];
         let mut open = packet.active;
         for (inst, bounds) in self.world_bounds.iter().enumerate() {
-            let mut lanes = *packet;
-            for (i, a) in lanes.active.iter_mut().enumerate() {
-                *a = open[i] && bounds.intersect_ray(&packet.ray(i)) < packet.tmax[i];
+            let mut entering = packet.entering(bounds);
+            for (e, &o) in entering.iter_mut().zip(&open) {
+                *e &= o;
             }
-            if !lanes.active.contains(&true) {
+            if !entering.contains(&true) {
                 continue;
             }
+            let mut lanes = *packet;
+            lanes.active = entering;
             let local = lanes.transformed(&self.world_to_model[inst]);
             let hit = self.blases[self.instances[inst].blas].occluded_packet(&local);
             for ((b, o), h) in blocked.iter_mut().zip(open.iter_mut()).zip(hit) {

@@ -209,18 +209,16 @@ impl RayPacket {
 /// The smallest lane, by halving (a short dependency chain of SIMD minima).
 #[inline(always)]
 fn lane_min(x: &Lanes) -> f32 {
-    const _: () = assert!(LANES == 16, "lane_min halves 16 lanes");
-    let mut m8 = [0.0f32; 8];
-    for i in 0..8 {
-        m8[i] = if x[i + 8] < x[i] { x[i + 8] } else { x[i] };
+    const _: () = assert!(LANES.is_power_of_two());
+    let mut m = *x;
+    let mut n = LANES;
+    while n > 1 {
+        n /= 2;
+        for i in 0..n {
+            m[i] = if m[i + n] < m[i] { m[i + n] } else { m[i] };
+        }
     }
-    let mut m4 = [0.0f32; 4];
-    for i in 0..4 {
-        m4[i] = if m8[i + 4] < m8[i] { m8[i + 4] } else { m8[i] };
-    }
-    let a = if m4[2] < m4[0] { m4[2] } else { m4[0] };
-    let b = if m4[3] < m4[1] { m4[3] } else { m4[1] };
-    if b < a { b } else { a }
+    m[0]
 }
 
 /// What a traversal looks for.

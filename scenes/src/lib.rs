@@ -28,6 +28,7 @@ pub mod error;
 pub mod export;
 pub mod geometry;
 pub mod io;
+pub mod logging;
 pub mod mesh;
 pub mod model;
 pub mod models_info;

@@ -41,9 +41,9 @@ pub struct RayPacket {
     /// obvhs's `safe_inverse` of `d`, per axis.
     inv: [Lanes; 3],
     tmin: Lanes,
-    /// Each lane's far end; traversal shortens it to the closest hit.
+    /// Each lane's far end (ray parameter); callers shorten it to a hit found so far.
     pub tmax: Lanes,
-    /// Which lanes carry a ray (in a traversal: which are still looking).
+    /// Which lanes carry a ray.
     pub active: [bool; LANES],
 }
 

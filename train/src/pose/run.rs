@@ -228,7 +228,7 @@ pub fn run_pose_training(
         };
         if transition.decayed {
             tracing::info!(
-                "epoch {epoch}: lr and w decayed to {} and {}",
+                "epoch {epoch}: lr and w decayed to {:.3e} and {:.4}",
                 schedule.learning_rate,
                 schedule.w
             );

@@ -83,6 +83,12 @@ impl Blas {
         }
     }
 
+    /// The tree and its triangles in BVH order, as the packet kernel reads them.
+    #[cfg(test)]
+    pub(super) fn parts(&self) -> (&[obvhs::bvh2::node::Bvh2Node], &[RtTriangle]) {
+        (&self.bvh.nodes, &self.triangles)
+    }
+
     /// Bounding box in the model frame (mm).
     pub fn bounds(&self) -> obvhs::aabb::Aabb {
         self.bounds

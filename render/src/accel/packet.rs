@@ -402,9 +402,6 @@ pub fn tree_depth(nodes: &[Bvh2Node]) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use obvhs::BvhBuildParams;
-    use obvhs::bvh2::builder::build_bvh2_from_tris;
-    use obvhs::triangle::Triangle;
     use rand::{RngExt, SeedableRng};
 
     /// The AVX2 build (what `traverse` dispatches to on this CPU) and the baseline build of
@@ -414,28 +411,8 @@ mod tests {
         let mesh = scenes::procedural::builtin_shape("clamp")
             .expect("built in")
             .mesh;
-        let tris: Vec<Triangle> = mesh
-            .triangles
-            .iter()
-            .map(|t| {
-                let [a, b, c] = t.map(|i| Vec3A::from(mesh.positions[i as usize]));
-                Triangle {
-                    v0: a,
-                    v1: b,
-                    v2: c,
-                }
-            })
-            .collect();
-        let bvh = build_bvh2_from_tris(
-            &tris,
-            BvhBuildParams::medium_build(),
-            &mut Default::default(),
-        );
-        let rt: Vec<RtTriangle> = bvh
-            .primitive_indices
-            .iter()
-            .map(|&i| RtTriangle::from(&tris[i as usize]))
-            .collect();
+        let blas = super::super::Blas::build(&mesh);
+        let (nodes, rt) = blas.parts();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
         let m = Affine3A::from_rotation_translation(
             glam::Quat::from_euler(glam::EulerRot::XYZ, 0.3, -1.1, 2.0),
@@ -477,8 +454,8 @@ mod tests {
             assert_eq!(fast.ray(0).origin, single.origin);
             assert_eq!(fast.ray(0).inv_direction, single.inv_direction);
             for query in [Query::Closest, Query::Any] {
-                let (p1, t1) = traverse(&bvh.nodes, &rt, &fast, query);
-                let (p2, t2) = traverse_generic(&bvh.nodes, &rt, &fast, query);
+                let (p1, t1) = traverse(nodes, rt, &fast, query);
+                let (p2, t2) = traverse_generic(nodes, rt, &fast, query);
                 assert_eq!(p1, p2);
                 assert_eq!(t1.map(f32::to_bits), t2.map(f32::to_bits));
                 hits += p1.iter().filter(|&&p| p != NO_PRIM).count();

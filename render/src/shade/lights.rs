@@ -15,7 +15,6 @@ use obvhs::ray::Ray;
 
 use super::material::Brdf;
 use super::sampler::{Sampler, mix64, stratified};
-use crate::accel::SceneAccel;
 use crate::scene::{Light, LightShape};
 
 /// A shaded point as the light loop needs it.
@@ -170,34 +169,4 @@ pub fn resolve(samples: &[LightSample], groups: &[LightGroup], blocked: &[bool])
         total += sum * g.scale;
     }
     total
-}
-
-/// Radiance reflected towards the viewer from all `lights` (shadowed if `shadows`), for one
-/// point on its own: [`gather`], one shadow ray at a time, [`resolve`].
-#[allow(clippy::too_many_arguments)]
-pub fn direct(
-    accel: &SceneAccel,
-    lights: &[Light],
-    point: &SurfacePoint,
-    brdf: &Brdf,
-    shadows: bool,
-    strata: &LightStrata,
-    sampler: &mut Sampler,
-) -> Vec3 {
-    let (mut samples, mut groups) = (Vec::new(), Vec::new());
-    gather(
-        lights,
-        point,
-        brdf,
-        shadows,
-        strata,
-        sampler,
-        &mut samples,
-        &mut groups,
-    );
-    let blocked: Vec<bool> = samples
-        .iter()
-        .map(|s| s.shadow.is_some_and(|r| accel.occluded(&r)))
-        .collect();
-    resolve(&samples, &groups, &blocked)
 }

@@ -156,7 +156,8 @@ pub fn run_bench(config: &BenchConfig, device: &Device, backend: &str) -> BenchR
         for &n in &config.points {
             let net = size.config(n, config.num_objects);
             device.seed(config.seed);
-            let est = net.init(device);
+            // As `PoseEstimator::load` prepares it.
+            let est = net.init(device).for_inference();
             let refiner = net.matching_refiner().init(device);
             let x = inputs(&net, config.crop_hw, config.seed, device);
             for _ in 0..config.warmup {

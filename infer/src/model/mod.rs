@@ -4,12 +4,14 @@
 //! DenseFusion; distances are in metres.
 
 pub mod classify;
+pub mod conv;
 pub mod fusion;
 pub mod layers;
 pub mod pam;
 pub mod posenet;
 pub mod psp;
 pub mod refiner;
+pub mod resize;
 pub mod resnet;
 pub mod segnet;
 pub mod sites;

@@ -145,12 +145,86 @@ pub struct Pam {
 impl Pam {
     /// `F + F * sigmoid(A_C + A_G)`, `[B, C, N] -> [B, C, N]`; the identity without paths.
     pub fn forward(&self, x: Tensor<3>) -> Tensor<3> {
-        let logits = match (&self.channel, &self.geometric) {
+        let attention = match (&self.channel, &self.geometric) {
             (None, None) => return x,
-            (Some(c), None) => c.forward(x.clone()),
-            (None, Some(g)) => g.forward(x.clone()),
-            (Some(c), Some(g)) => c.forward(x.clone()) + g.forward(x.clone()),
+            (Some(c), None) => sigmoid(c.forward(x.clone())),
+            (None, Some(g)) => sigmoid(g.forward(x.clone())),
+            (Some(c), Some(g)) => sigmoid_of_sum(c.forward(x.clone()), g.forward(x.clone())),
         };
-        x.clone() + x * sigmoid(logits)
+        x.clone() + x * attention
+    }
+}
+
+/// Largest exponent whose `exp` is finite in f32 (`e^88.7` overflows).
+const EXP_LIMIT: f64 = 87.0;
+
+/// `sigmoid(a_c + a_g)` for `a_c [B, C, 1]` and `a_g [B, 1, N]`, as `1 / (1 + e^-(a_c + m)
+/// e^-(a_g - m))`: C + N exponentials instead of C N. The CPU backends evaluate `exp` one
+/// element at a time, and the C N sigmoids were a quarter of the estimator's point-part time.
+///
+/// The shift `m = (min a_g - min a_c) / 2` balances the two factors, so that neither
+/// exponent exceeds `-(min a_c + min a_g) / 2`: when every `a_c + a_g >= -174` no factor
+/// overflows and the result is the sigmoid to rounding (the product is as accurate as the
+/// sum's own exponential). Beyond that the exponents are clamped at 87, so the result stays in
+/// [0, 1] and is never NaN.
+pub fn sigmoid_of_sum(a_c: Tensor<3>, a_g: Tensor<3>) -> Tensor<3> {
+    let shift = (a_g.clone().min_dim(2) - a_c.clone().min_dim(1)) * 0.5;
+    let factor = |exponent: Tensor<3>| exponent.clamp_max(EXP_LIMIT).exp();
+    let p = factor((a_c + shift.clone()).neg()) * factor((a_g - shift).neg());
+    (p + 1.0).recip()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn column(values: &[f32], device: &Device) -> Tensor<3> {
+        Tensor::<1>::from_floats(values, device).reshape([1, values.len(), 1])
+    }
+
+    fn row(values: &[f32], device: &Device) -> Tensor<3> {
+        Tensor::<1>::from_floats(values, device).reshape([1, 1, values.len()])
+    }
+
+    fn max_abs(a: Tensor<3>) -> f32 {
+        a.abs().max().into_scalar()
+    }
+
+    /// Against the direct `sigmoid(a_c + a_g)`: small logits, saturating ones of both signs, and
+    /// paths offset far from each other (a_c near +120, a_g near -110).
+    #[test]
+    fn sigmoid_of_sum_matches_the_direct_sigmoid() {
+        let device = Device::default();
+        let ramp = |n: usize, lo: f32, hi: f32| -> Vec<f32> {
+            (0..n)
+                .map(|i| lo + (hi - lo) * i as f32 / (n - 1) as f32)
+                .collect()
+        };
+        let cases = [
+            (ramp(16, -4.0, 4.0), ramp(40, -5.0, 5.0)),
+            (ramp(16, -60.0, 90.0), ramp(40, -50.0, 50.0)),
+            (ramp(16, 100.0, 140.0), ramp(40, -130.0, -90.0)),
+        ];
+        for (c, g) in cases {
+            let (a_c, a_g) = (column(&c, &device), row(&g, &device));
+            let direct = sigmoid(a_c.clone() + a_g.clone());
+            let err = max_abs(sigmoid_of_sum(a_c, a_g) - direct);
+            assert!(err < 3e-7, "a_c in [{}, {}]: max error {err}", c[0], c[15]);
+        }
+    }
+
+    /// Logits far beyond f32's exponent range: no NaN, values in [0, 1].
+    #[test]
+    fn sigmoid_of_sum_stays_finite() {
+        let device = Device::default();
+        let a_c = column(&[300.0, -300.0, 0.0], &device);
+        let a_g = row(&[250.0, -250.0, 0.0], &device);
+        let got: Vec<f32> = sigmoid_of_sum(a_c, a_g)
+            .into_data()
+            .try_to_vec::<f32>()
+            .unwrap();
+        assert!(got.iter().all(|s| (0.0..=1.0).contains(s)), "{got:?}");
+        assert_eq!(got[0], 1.0);
+        assert_eq!(got[4], 0.0);
     }
 }

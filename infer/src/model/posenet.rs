@@ -292,6 +292,13 @@ pub(crate) fn select_object(x: Tensor<3>, obj: Tensor<1, Int>, k: usize) -> Tens
 }
 
 impl PoseNet {
+    /// The estimator prepared for fixed-weight inference: its encoder's 3x3 convolutions store
+    /// their weights tap-major ([`PspNet::tap_major`]). Same parameters and outputs.
+    pub fn for_inference(mut self) -> Self {
+        self.cnn = self.cnn.tap_major();
+        self
+    }
+
     /// Colour embedding of a batch of same-size crops at the chosen pixels:
     /// `image [B, 3, H, W]` (DenseFusion-normalised), `choose [B, N]` (flat row-major indices
     /// into the crop) -> `[B, E, N]`.

@@ -6,10 +6,11 @@ use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::{Linear, LinearConfig, PRelu, PReluConfig, PaddingConfig2d};
 use burn::prelude::*;
 use burn::tensor::activation::{log_softmax, relu};
-use burn::tensor::module::{adaptive_avg_pool2d, interpolate};
-use burn::tensor::ops::{InterpolateMode, InterpolateOptions};
+use burn::tensor::module::adaptive_avg_pool2d;
 
+use super::conv::{conv2d, tap_major};
 use super::layers::dropout2d;
+use super::resize::resize_bilinear;
 use super::resnet::DilatedResNet18;
 
 /// Widths of the colour encoder. The default is DenseFusion's.
@@ -78,16 +79,13 @@ pub struct PspModule {
 impl PspModule {
     pub fn forward(&self, feats: Tensor<4>) -> Tensor<4> {
         let [_, _, h, w] = feats.dims();
-        // PyTorch's F.upsample default, align_corners = false (burn defaults to true).
-        let up = InterpolateOptions::new(InterpolateMode::Bilinear)
-            .with_align_corners(false)
-            .with_output_size([h, w]);
         let mut priors: Vec<Tensor<4>> = PSP_SIZES
             .iter()
             .zip(&self.stages)
             .map(|(&size, conv)| {
                 let pooled = conv.forward(adaptive_avg_pool2d(feats.clone(), [size, size]));
-                interpolate(pooled, up.clone())
+                // PyTorch's F.upsample default, align_corners = false.
+                resize_bilinear(pooled, [h, w], false)
             })
             .collect();
         priors.push(feats);
@@ -114,10 +112,8 @@ impl PspUpsample {
 
     pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
         let [_, _, h, w] = x.dims();
-        let up = InterpolateOptions::new(InterpolateMode::Bilinear)
-            .with_align_corners(true)
-            .with_output_size([2 * h, 2 * w]);
-        self.act.forward(self.conv.forward(interpolate(x, up)))
+        let up = resize_bilinear(x, [2 * h, 2 * w], true);
+        self.act.forward(conv2d(&self.conv, up))
     }
 }
 
@@ -148,5 +144,15 @@ impl PspNet {
         let p = self.up_2.forward(dropout2d(p, 0.15));
         let p = self.up_3.forward(dropout2d(p, 0.15));
         log_softmax(self.final_conv.forward(p), 1)
+    }
+
+    /// The network with its 3x3 convolutions' weights stored for the inference path
+    /// ([`tap_major`]): same parameters, same outputs, faster on the CPU. Done once at load.
+    pub fn tap_major(mut self) -> Self {
+        self.feats = self.feats.tap_major();
+        for up in [&mut self.up_1, &mut self.up_2, &mut self.up_3] {
+            up.conv = tap_major(up.conv.clone());
+        }
+        self
     }
 }

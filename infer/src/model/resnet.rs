@@ -10,6 +10,8 @@ use burn::nn::{Initializer, PaddingConfig2d};
 use burn::prelude::*;
 use burn::tensor::activation::relu;
 
+use super::conv::{conv2d, tap_major};
+
 /// He-normal with fan-out, DenseFusion's init for every encoder conv: N(0, sqrt(2 / (k k c_out))).
 fn he_normal(kernel: usize, c_out: usize) -> Initializer {
     Initializer::Normal {
@@ -53,7 +55,7 @@ impl BasicBlock {
     }
 
     pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
-        let out = self.conv2.forward(relu(self.conv1.forward(x.clone())));
+        let out = conv2d(&self.conv2, relu(conv2d(&self.conv1, x.clone())));
         let residual = match &self.downsample {
             Some(down) => down.forward(x),
             None => x,
@@ -122,6 +124,21 @@ impl DilatedResNet18 {
             x = block.forward(x);
         }
         x
+    }
+
+    /// The trunk with its convolutions' weights stored for [`conv2d`] (see [`tap_major`]).
+    pub fn tap_major(mut self) -> Self {
+        for block in self
+            .layer1
+            .iter_mut()
+            .chain(&mut self.layer2)
+            .chain(&mut self.layer3)
+            .chain(&mut self.layer4)
+        {
+            block.conv1 = tap_major(block.conv1.clone());
+            block.conv2 = tap_major(block.conv2.clone());
+        }
+        self
     }
 
     /// Output channels.

@@ -96,7 +96,8 @@ fn seed_for(seed: u64, obj_id: u32, instance: usize) -> u64 {
 impl PoseEstimator {
     /// Loads a weights folder onto `device`.
     pub fn load(dir: &std::path::Path, device: Device) -> Result<Self> {
-        let weights = Weights::load(dir, &device)?;
+        let mut weights = Weights::load(dir, &device)?;
+        weights.estimator = weights.estimator.for_inference();
         Ok(PoseEstimator {
             weights,
             device,

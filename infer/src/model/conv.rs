@@ -1,0 +1,176 @@
+//! 3x3 convolutions with many input channels as nine matrix products, for inference.
+//!
+//! burn-flex convolves by im2col over tiles of 512 output pixels, so a 15x20 feature map of
+//! DenseFusion's encoder runs as one tile on one thread, and the im2col copy is nine times the
+//! input. Here each kernel tap `(i, j)` is one matrix product of its `[C_out, C_in]` weights with
+//! a strided view of the zero-padded input, and the nine products are summed:
+//!
+//! `out[o, y, x] = sum_(i, j) W_ij[o, :] . x_pad[:, y + i d, x + j d]`.
+//!
+//! The input is padded to width `W + 2d` and flattened, so tap `(i, j)` reads the contiguous
+//! range starting at `i d (W + 2d) + j d` of every channel row. The product is then computed
+//! for the `2d` padding columns too, and those are cut off at the end. No copy is made besides
+//! the padding. The products go to the backend's matrix multiply, which is multithreaded for
+//! every map size; measured against burn-flex's convolution on the encoder's shapes, this is
+//! 1.2-1.9x faster (docs/infer.md).
+//!
+//! The taps' weights are contiguous `[C_out, C_in]` blocks once [`tap_major`] has stored the
+//! weight tensor tap-major (a permuted view, so its shape and values are unchanged). Without
+//! that, each forward permutes the weights once.
+//!
+//! Only the forward without autodiff takes this path; training keeps burn's convolution and
+//! its backward. Both compute the same sums in a different order (agreement to about 1e-6,
+//! tested).
+
+use burn::nn::PaddingConfig2d;
+use burn::nn::conv::Conv2d;
+use burn::prelude::*;
+use burn::tensor::ops::PadMode;
+
+/// Whether `conv` on `x` goes through the tap products: see [`tap_shaped`]; not under autodiff.
+pub fn uses_taps(conv: &Conv2d, x: &Tensor<4>) -> bool {
+    tap_shaped(conv) && !x.device().is_autodiff()
+}
+
+/// A 3x3 kernel at stride 1, one group, padding equal to the dilation (same-size output), and
+/// enough input channels that the products are efficient. With few input channels for as many
+/// outputs, the nine partial outputs cost more memory traffic than burn's im2col (measured).
+pub fn tap_shaped(conv: &Conv2d) -> bool {
+    let [c_out, c_in, kh, kw] = conv.weight.dims();
+    let [d, dw] = conv.dilation;
+    let same_padding = matches!(
+        conv.padding,
+        PaddingConfig2d::Explicit(top, left, bottom, right)
+            if top == d && left == d && bottom == d && right == d
+    );
+    [kh, kw] == [3, 3]
+        && conv.stride == [1, 1]
+        && conv.groups == 1
+        && d == dw
+        && same_padding
+        && (c_in >= 256 || c_in >= 2 * c_out)
+}
+
+/// `conv.forward(x)`, through the tap products where [`uses_taps`] says so.
+pub fn conv2d(conv: &Conv2d, x: Tensor<4>) -> Tensor<4> {
+    if !uses_taps(conv, &x) {
+        return conv.forward(x);
+    }
+    let [b, c_in, h, w] = x.dims();
+    let [c_out, _, _, _] = conv.weight.dims();
+    let d = conv.dilation[0];
+    let wide = w + 2 * d;
+    let n = h * wide;
+    // One extra row at the bottom so that the last tap's range stays inside the buffer.
+    let rows = h + 2 * d + 1;
+    let padded = x
+        .pad((d, d, d, d + 1), PadMode::Constant(0.0))
+        .reshape([b, c_in, rows * wide]);
+    let taps = conv
+        .weight
+        .val()
+        .permute([2, 3, 0, 1])
+        .reshape([9, c_out, c_in]);
+    let mut sum: Option<Tensor<3>> = None;
+    for i in 0..3 {
+        for j in 0..3 {
+            let k = 3 * i + j;
+            let start = i * d * wide + j * d;
+            let weights = taps.clone().slice([k..k + 1, 0..c_out, 0..c_in]);
+            let window = padded.clone().slice([0..b, 0..c_in, start..start + n]);
+            let part = weights.matmul(window);
+            sum = Some(match sum {
+                None => part,
+                Some(s) => s + part,
+            });
+        }
+    }
+    let mut out = sum.expect("nine taps");
+    if let Some(bias) = &conv.bias {
+        out = out + bias.val().reshape([1, c_out, 1]);
+    }
+    out.reshape([b, c_out, h, wide])
+        .slice([0..b, 0..c_out, 0..h, 0..w])
+}
+
+/// `conv` with its weight stored tap-major (`[3, 3, C_out, C_in]` in memory, still
+/// `[C_out, C_in, 3, 3]` in shape and value), so that [`conv2d`] reads each tap's weights as
+/// one contiguous block. Convolutions that [`conv2d`] leaves to burn are returned unchanged
+/// (burn would copy a permuted weight back on every call). Meant for fixed weights: a training
+/// step replaces the tensor and undoes it.
+pub fn tap_major(mut conv: Conv2d) -> Conv2d {
+    if !tap_shaped(&conv) {
+        return conv;
+    }
+    conv.weight = conv.weight.map(|w| {
+        let device = w.device();
+        let stored = Tensor::<4>::from_data(w.permute([2, 3, 0, 1]).into_data(), &device);
+        stored.permute([2, 3, 0, 1])
+    });
+    conv
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use burn::nn::conv::Conv2dConfig;
+    use burn::tensor::Distribution;
+
+    fn conv(c_in: usize, c_out: usize, dilation: usize, bias: bool) -> Conv2d {
+        Conv2dConfig::new([c_in, c_out], [3, 3])
+            .with_dilation([dilation, dilation])
+            .with_padding(PaddingConfig2d::Explicit(
+                dilation, dilation, dilation, dilation,
+            ))
+            .with_bias(bias)
+            .init(&Device::default())
+    }
+
+    /// The tap products against burn's convolution: dilations 1, 2 and 4, with and without
+    /// bias, a batch of two, maps narrower than the dilated kernel, weights as loaded and
+    /// stored tap-major.
+    #[test]
+    fn taps_match_burn_convolution() {
+        let device = Device::default();
+        device.seed(3);
+        for (c_in, c_out, dilation, bias, [h, w]) in [
+            (256, 8, 1, false, [5, 7]),
+            (256, 16, 2, true, [6, 5]),
+            (64, 16, 4, false, [3, 9]),
+            (32, 16, 1, true, [8, 8]),
+        ] {
+            let conv = conv(c_in, c_out, dilation, bias);
+            assert!(tap_shaped(&conv));
+            let x = Tensor::<4>::random([2, c_in, h, w], Distribution::Normal(0.0, 1.0), &device);
+            let expected = conv.forward(x.clone());
+            let loaded = conv2d(&conv, x.clone());
+            let stored = tap_major(conv.clone());
+            let tapped = conv2d(&stored, x);
+            assert_eq!(loaded.dims(), expected.dims());
+            for (name, got) in [("as loaded", loaded), ("tap-major", tapped)] {
+                let err: f32 = (got - expected.clone()).abs().max().into_scalar();
+                assert!(
+                    err < 1e-4,
+                    "{c_in}->{c_out} d{dilation} {name}: max error {err}"
+                );
+            }
+            // Same parameters: the stored weight reads back in PyTorch's order.
+            let a: Vec<f32> = conv.weight.val().into_data().try_to_vec::<f32>().unwrap();
+            let b: Vec<f32> = stored.weight.val().into_data().try_to_vec::<f32>().unwrap();
+            assert_eq!(a, b);
+        }
+    }
+
+    #[test]
+    fn other_shapes_stay_with_burn() {
+        let few_inputs = conv(64, 64, 1, false);
+        assert!(!tap_shaped(&few_inputs));
+        let strided = Conv2dConfig::new([256, 8], [3, 3])
+            .with_stride([2, 2])
+            .with_padding(PaddingConfig2d::Explicit(1, 1, 1, 1))
+            .init(&Device::default());
+        assert!(!tap_shaped(&strided));
+        let wide = Conv2dConfig::new([256, 8], [7, 7]).init(&Device::default());
+        assert!(!tap_shaped(&wide));
+    }
+}

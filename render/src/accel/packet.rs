@@ -247,8 +247,8 @@ pub fn traverse(
     })
 }
 
-/// The traversal as `pulp` dispatches it: compiled once per instruction set (AVX2 where the
-/// CPU has it) and chosen at run time. Every instruction set runs the same IEEE operations
+/// The traversal as `pulp` dispatches it: compiled once per instruction set (AVX-512 or AVX2
+/// where the CPU has them) and chosen at run time. Every instruction set runs the same IEEE operations
 /// (no contraction into fused multiply-adds), so the results are the same bits on any CPU.
 struct Traversal<'a> {
     nodes: &'a [Bvh2Node],
@@ -404,7 +404,7 @@ mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng};
 
-    /// The AVX2 build (what `traverse` dispatches to on this CPU) and the baseline build of
+    /// The AVX-512 or AVX2 build (what `traverse` dispatches to on this CPU) and the baseline build of
     /// the same kernel agree to the bit, so a dataset does not depend on the CPU it is made on.
     #[test]
     fn every_instruction_set_gives_the_same_bits() {

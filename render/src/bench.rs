@@ -75,7 +75,7 @@ impl BenchReport {
 }
 
 /// Runs the benchmark: a dataset job into a temporary folder for the end-to-end figures, and
-/// five G-buffer traces of one view for the primary-ray throughput.
+/// fifteen G-buffer traces of one view for the primary-ray throughput.
 pub fn run_bench(cfg: &BenchConfig) -> Result<BenchReport> {
     let mut preset = cfg.preset.clone();
     let mut models_name = cfg
@@ -155,10 +155,14 @@ fn tempfile_dir() -> Result<std::path::PathBuf> {
     Ok(dir)
 }
 
-/// Median primary-ray throughput (Mrays/s) over five G-buffer traces of one view.
+/// Traces of the primary-ray figure. With five, the median moved by up to 30 % between runs on
+/// a shared 2-core VM; fifteen take about 0.3 s with the YCB meshes.
+const PRIMARY_TRACES: usize = 15;
+
+/// Median primary-ray throughput (Mrays/s) over [`PRIMARY_TRACES`] G-buffer traces of one view.
 fn primary_rays(prepared: &PreparedScene, camera: &crate::camera::Camera) -> f64 {
     let rays = (camera.intrinsics.width * camera.intrinsics.height) as f64;
-    let mut times: Vec<f64> = (0..5)
+    let mut times: Vec<f64> = (0..PRIMARY_TRACES)
         .map(|_| {
             let t = Instant::now();
             let g = GBuffer::trace(&prepared.accel, camera);
@@ -167,5 +171,5 @@ fn primary_rays(prepared: &PreparedScene, camera: &crate::camera::Camera) -> f64
         })
         .collect();
     times.sort_by(f64::total_cmp);
-    rays / times[2] / 1e6
+    rays / times[PRIMARY_TRACES / 2] / 1e6
 }

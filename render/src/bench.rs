@@ -75,7 +75,7 @@ impl BenchReport {
 }
 
 /// Runs the benchmark: a dataset job into a temporary folder for the end-to-end figures, and
-/// fifteen G-buffer traces of one view for the primary-ray throughput.
+/// [`PRIMARY_TRACES`] G-buffer traces of one view for the primary-ray throughput.
 pub fn run_bench(cfg: &BenchConfig) -> Result<BenchReport> {
     let mut preset = cfg.preset.clone();
     let mut models_name = cfg

@@ -11,8 +11,8 @@
 //! range starting at `i d (W + 2d) + j d` of every channel row. The product is then computed
 //! for the `2d` padding columns too, and those are cut off at the end. No copy is made besides
 //! the padding. The products go to the backend's matrix multiply, which is multithreaded for
-//! every map size; measured against burn-flex's convolution on the encoder's shapes, this is
-//! 1.2-1.9x faster (docs/infer.md).
+//! every map size; measured against burn-flex's convolution on the encoder's shapes that take
+//! this path, it is 1.1-2x faster (docs/infer.md).
 //!
 //! The taps' weights are contiguous `[C_out, C_in]` blocks once [`tap_major`] has stored the
 //! weight tensor tap-major (a permuted view, so its shape and values are unchanged). Without

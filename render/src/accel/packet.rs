@@ -248,8 +248,9 @@ pub fn traverse(
 }
 
 /// The traversal as `pulp` dispatches it: compiled once per instruction set (AVX-512 or AVX2
-/// where the CPU has them) and chosen at run time. Every instruction set runs the same IEEE operations
-/// (no contraction into fused multiply-adds), so the results are the same bits on any CPU.
+/// where the CPU has them) and chosen at run time. Every instruction set runs the same IEEE
+/// operations (no contraction into fused multiply-adds), so the results are the same bits on
+/// any CPU.
 struct Traversal<'a> {
     nodes: &'a [Bvh2Node],
     triangles: &'a [RtTriangle],
@@ -404,8 +405,9 @@ mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng};
 
-    /// The AVX-512 or AVX2 build (what `traverse` dispatches to on this CPU) and the baseline build of
-    /// the same kernel agree to the bit, so a dataset does not depend on the CPU it is made on.
+    /// The AVX-512 or AVX2 build (what `traverse` dispatches to on this CPU) and the baseline
+    /// build of the same kernel agree to the bit, so a dataset does not depend on the CPU it is
+    /// made on.
     #[test]
     fn every_instruction_set_gives_the_same_bits() {
         let mesh = scenes::procedural::builtin_shape("clamp")

@@ -18,9 +18,9 @@
 //! weight tensor tap-major (a permuted view, so its shape and values are unchanged). Without
 //! that, each forward permutes the weights once.
 //!
-//! Only the forward without autodiff takes this path; training keeps burn's convolution and
-//! its backward. Both compute the same sums in a different order (agreement to about 1e-6,
-//! tested).
+//! Under autodiff on flex, `conv_grad` takes the same-size 3x3 convolutions, with a backward
+//! made of tap products; other backends keep burn's convolution and its backward. Both
+//! compute the same sums in a different order (agreement to about 1e-6, tested).
 
 use burn::nn::PaddingConfig2d;
 use burn::nn::conv::Conv2d;
@@ -32,33 +32,62 @@ pub fn uses_taps(conv: &Conv2d, x: &Tensor<4>) -> bool {
     tap_shaped(conv) && !x.device().is_autodiff()
 }
 
-/// A 3x3 kernel at stride 1, one group, padding equal to the dilation (same-size output), and
-/// enough input channels that the products are efficient. With few input channels for as many
-/// outputs, the nine partial outputs cost more memory traffic than burn's im2col (measured).
-pub fn tap_shaped(conv: &Conv2d) -> bool {
-    let [c_out, c_in, kh, kw] = conv.weight.dims();
+/// A 3x3 kernel at stride 1, one group, padding equal to the dilation (same-size output).
+pub fn same_size_3x3(conv: &Conv2d) -> bool {
+    let [_, _, kh, kw] = conv.weight.dims();
     let [d, dw] = conv.dilation;
     let same_padding = matches!(
         conv.padding,
         PaddingConfig2d::Explicit(top, left, bottom, right)
             if top == d && left == d && bottom == d && right == d
     );
-    [kh, kw] == [3, 3]
-        && conv.stride == [1, 1]
-        && conv.groups == 1
-        && d == dw
-        && same_padding
-        && (c_in >= 256 || c_in >= 2 * c_out)
+    [kh, kw] == [3, 3] && conv.stride == [1, 1] && conv.groups == 1 && d == dw && same_padding
 }
 
-/// `conv.forward(x)`, through the tap products where [`uses_taps`] says so.
+/// Enough input channels for their outputs that the tap products beat burn's im2col. With
+/// few input channels for as many outputs, the nine partial outputs cost more memory traffic
+/// than the im2col copy (measured).
+pub fn taps_efficient(c_in: usize, c_out: usize) -> bool {
+    c_in >= 256 || c_in >= 2 * c_out
+}
+
+/// [`same_size_3x3`] with [`taps_efficient`] channels.
+pub fn tap_shaped(conv: &Conv2d) -> bool {
+    let [c_out, c_in, _, _] = conv.weight.dims();
+    same_size_3x3(conv) && taps_efficient(c_in, c_out)
+}
+
+/// `conv.forward(x)`. Without autodiff, through the tap products where [`uses_taps`] says so.
+/// Under autodiff on flex, the undilated [`same_size_3x3`] convolutions go through
+/// [`super::conv_grad`], whose backward is made of tap products too. Dilated ones stay with
+/// burn there: on the encoder's small dilated maps the `2d` padding columns that the products
+/// also compute cost more than they save (measured: 128->128 at 12x12, dilation 2, 3.2 against
+/// 2.1 ms forward and backward).
 pub fn conv2d(conv: &Conv2d, x: Tensor<4>) -> Tensor<4> {
+    #[cfg(all(feature = "autodiff", feature = "flex"))]
+    if same_size_3x3(conv) && conv.dilation[0] == 1 && super::conv_grad::on_autodiff_flex(&x) {
+        let out = super::conv_grad::tap_conv(x, conv.weight.val(), conv.dilation[0]);
+        return with_bias(out, conv);
+    }
     if !uses_taps(conv, &x) {
         return conv.forward(x);
     }
+    let out = tap_products(x, conv.weight.val(), conv.dilation[0]);
+    with_bias(out, conv)
+}
+
+fn with_bias(out: Tensor<4>, conv: &Conv2d) -> Tensor<4> {
+    match &conv.bias {
+        Some(bias) => out + bias.val().reshape([1, -1, 1, 1]),
+        None => out,
+    }
+}
+
+/// The convolution of `x` `[B, C_in, H, W]` with the 3x3 `weight` `[C_out, C_in, 3, 3]` at
+/// stride 1, padding and dilation `d`, no bias, as nine tap products.
+pub(crate) fn tap_products(x: Tensor<4>, weight: Tensor<4>, d: usize) -> Tensor<4> {
     let [b, c_in, h, w] = x.dims();
-    let [c_out, _, _, _] = conv.weight.dims();
-    let d = conv.dilation[0];
+    let [c_out, _, _, _] = weight.dims();
     let wide = w + 2 * d;
     let n = h * wide;
     // One extra row at the bottom so that the last tap's range stays inside the buffer.
@@ -66,11 +95,7 @@ pub fn conv2d(conv: &Conv2d, x: Tensor<4>) -> Tensor<4> {
     let padded = x
         .pad((d, d, d, d + 1), PadMode::Constant(0.0))
         .reshape([b, c_in, rows * wide]);
-    let taps = conv
-        .weight
-        .val()
-        .permute([2, 3, 0, 1])
-        .reshape([9, c_out, c_in]);
+    let taps = weight.permute([2, 3, 0, 1]).reshape([9, c_out, c_in]);
     let mut sum: Option<Tensor<3>> = None;
     for i in 0..3 {
         for j in 0..3 {
@@ -85,11 +110,8 @@ pub fn conv2d(conv: &Conv2d, x: Tensor<4>) -> Tensor<4> {
             });
         }
     }
-    let mut out = sum.expect("nine taps");
-    if let Some(bias) = &conv.bias {
-        out = out + bias.val().reshape([1, c_out, 1]);
-    }
-    out.reshape([b, c_out, h, wide])
+    sum.expect("nine taps")
+        .reshape([b, c_out, h, wide])
         .slice([0..b, 0..c_out, 0..h, 0..w])
 }
 

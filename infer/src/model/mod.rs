@@ -5,6 +5,8 @@
 
 pub mod classify;
 pub mod conv;
+#[cfg(all(feature = "autodiff", feature = "flex"))]
+pub mod conv_grad;
 pub mod fusion;
 pub mod layers;
 pub mod pam;

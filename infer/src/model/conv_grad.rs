@@ -1,0 +1,328 @@
+//! Training's same-size 3x3 convolutions on burn-flex, with a backward made of tap products.
+//!
+//! burn's autodiff convolution computes the weight gradient as a convolution that takes the
+//! input channels as the batch and the output gradient as a `H x W` kernel, and the input
+//! gradient as a transposed convolution. On flex both run through im2col, and together they
+//! were the largest part of a training step (docs/train.md). With one product per kernel tap,
+//! as the forward of [`super::conv`] computes it:
+//!
+//! - weight gradient of tap `(i, j)`: `dY . X_ij^T`, one `[C_out, P] x [P, C_in]` product, where
+//!   `X_ij` is the padded input's window that the tap reads in the forward (`P` the output
+//!   pixels, counted with the `2d` padding columns, whose `dY` is zero);
+//! - input gradient: at stride 1 the transposed convolution is the convolution of `dY` with
+//!   the kernel flipped in both axes and its channel axes swapped, at the same padding; it goes
+//!   through the same forward.
+//!
+//! The operation is registered with burn's autodiff through a backend extension (the
+//! `#[backend_extension]` route burn 0.22 provides for custom backward passes). Other backends
+//! keep burn's convolution: [`super::conv::conv2d`] only calls [`tap_conv`] for tensors on
+//! flex under autodiff.
+
+use burn::backend::autodiff::checkpoint::base::Checkpointer;
+use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
+use burn::backend::autodiff::grads::Gradients;
+use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
+use burn::backend::tensor::FloatTensor;
+use burn::backend::{
+    Autodiff, BackendTensor, Dispatch, DispatchKindConversion, DispatchTensor, DispatchTensorKind,
+    Flex, backend_extension,
+};
+use burn::prelude::*;
+use burn::tensor::ops::{ConvOptions, PadMode};
+
+use super::conv::taps_efficient;
+
+/// The extension: a 3x3 convolution at stride 1, padding and dilation `dilation`, one group,
+/// no bias.
+#[backend_extension(Flex, Autodiff)]
+pub trait TapConvBackend: burn::backend::Backend {
+    fn tap_conv3x3(
+        x: FloatTensor<Self>,
+        weight: FloatTensor<Self>,
+        dilation: usize,
+    ) -> FloatTensor<Self>;
+}
+
+/// Whether `x` is a flex tensor under autodiff, the only case [`tap_conv`] serves.
+pub fn on_autodiff_flex(x: &Tensor<4>) -> bool {
+    let kind = x.clone().into_dispatch().kind;
+    #[allow(unreachable_patterns)]
+    match kind {
+        DispatchTensorKind::Autodiff(inner) => matches!(*inner, DispatchTensorKind::Flex(_)),
+        _ => false,
+    }
+}
+
+/// `conv2d(x, weight)` at stride 1, padding = dilation = `dilation`, with the tap-product
+/// backward. `x` must be on flex under autodiff ([`on_autodiff_flex`]).
+pub fn tap_conv(x: Tensor<4>, weight: Tensor<4>, dilation: usize) -> Tensor<4> {
+    Tensor::from_dispatch(<Dispatch as TapConvBackend>::tap_conv3x3(
+        x.into_dispatch(),
+        weight.into_dispatch(),
+        dilation,
+    ))
+}
+
+fn wrap<const D: usize>(p: FloatTensor<Flex>) -> Tensor<D> {
+    Tensor::from_dispatch(
+        <DispatchTensor as DispatchKindConversion<Flex>>::from_backend(BackendTensor::Float(p)),
+    )
+}
+
+fn unwrap<const D: usize>(t: Tensor<D>) -> FloatTensor<Flex> {
+    <DispatchTensor as DispatchKindConversion<Flex>>::try_into_backend(t.into_dispatch())
+        .expect("a flex tensor")
+        .float()
+}
+
+/// `t` in row-major memory. The products below run on flex's strided GEMM, which is slow when
+/// neither stride of an operand is 1, as in a permuted view of the weights.
+fn contiguous<const D: usize>(t: Tensor<D>) -> Tensor<D> {
+    wrap(unwrap(t).to_contiguous())
+}
+
+/// The weights tap-major and contiguous, `[9, C_out, C_in]`: tap `(i, j)` is block `3 i + j`.
+fn tap_weights(weight: Tensor<4>) -> Tensor<3> {
+    let [c_out, c_in, _, _] = weight.dims();
+    contiguous(weight.permute([2, 3, 0, 1]).reshape([9, c_out, c_in]))
+}
+
+/// `sum_(i, j) A_ij . x_pad[:, y + i d, x + j d]` over the nine taps, where `A_ij` is
+/// `weights(3 i + j)` (`[1, C_out, C_in]`) and `x` is padded by `d` on every side: the
+/// forward of [`super::conv`]'s tap products with the weights given per tap.
+fn tap_sum(x: Tensor<4>, d: usize, weights: impl Fn(usize) -> Tensor<3>) -> Tensor<4> {
+    let [b, c_in, h, w] = x.dims();
+    let wide = w + 2 * d;
+    let n = h * wide;
+    let rows = h + 2 * d + 1;
+    let padded = x
+        .pad((d, d, d, d + 1), PadMode::Constant(0.0))
+        .reshape([b, c_in, rows * wide]);
+    let mut sum: Option<Tensor<3>> = None;
+    for i in 0..3 {
+        for j in 0..3 {
+            let start = i * d * wide + j * d;
+            let window = padded.clone().slice([0..b, 0..c_in, start..start + n]);
+            let part = weights(3 * i + j).matmul(window);
+            sum = Some(match sum {
+                None => part,
+                Some(s) => s + part,
+            });
+        }
+    }
+    let sum = sum.expect("nine taps");
+    let c_out = sum.dims()[1];
+    sum.reshape([b, c_out, h, wide])
+        .slice([0..b, 0..c_out, 0..h, 0..w])
+}
+
+fn tap(taps: &Tensor<3>, k: usize) -> Tensor<3> {
+    let [_, c_out, c_in] = taps.dims();
+    taps.clone().slice([k..k + 1, 0..c_out, 0..c_in])
+}
+
+fn flex_conv(x: Tensor<4>, weight: Tensor<4>, d: usize) -> Tensor<4> {
+    burn::tensor::module::conv2d(x, weight, None, ConvOptions::new([1, 1], [d, d], [d, d], 1))
+}
+
+/// The forward on plain flex tensors: the tap products where they are efficient, flex's
+/// im2col convolution otherwise.
+pub(crate) fn forward(x: Tensor<4>, weight: Tensor<4>, dilation: usize) -> Tensor<4> {
+    let [c_out, c_in, _, _] = weight.dims();
+    if taps_efficient(c_in, c_out) {
+        let taps = tap_weights(weight);
+        tap_sum(x, dilation, |k| tap(&taps, k))
+    } else {
+        flex_conv(x, weight, dilation)
+    }
+}
+
+/// The input gradient: `dY` convolved with the kernel flipped in both axes and its channel
+/// axes swapped. Flipped, tap `(i, j)` takes the weights of tap `(2 - i, 2 - j)`, transposed.
+pub(crate) fn input_grad(grad: Tensor<4>, weight: Tensor<4>, dilation: usize) -> Tensor<4> {
+    let [c_out, c_in, _, _] = weight.dims();
+    if taps_efficient(c_out, c_in) {
+        let taps = tap_weights(weight);
+        tap_sum(grad, dilation, |k| tap(&taps, 8 - k).swap_dims(1, 2))
+    } else {
+        let flipped = weight.swap_dims(0, 1).flip([2, 3]);
+        flex_conv(grad, contiguous(flipped), dilation)
+    }
+}
+
+/// The weight gradient `[C_out, C_in, 3, 3]`: per tap, `dY` (widened to the padded width with
+/// zeros) times the transposed window of the padded input that the tap reads, summed over the
+/// batch. (One product with the nine windows side by side, `[C_out, P] x [P, 9 C_in]`, was
+/// slower on most of the encoder's shapes: the copy costs more than the longer product saves.)
+pub(crate) fn weight_grad(x: Tensor<4>, grad: Tensor<4>, dilation: usize) -> Tensor<4> {
+    let [b, c_in, h, w] = x.dims();
+    let c_out = grad.dims()[1];
+    let d = dilation;
+    let wide = w + 2 * d;
+    let n = h * wide;
+    let rows = h + 2 * d + 1;
+    let padded = x
+        .pad((d, d, d, d + 1), PadMode::Constant(0.0))
+        .reshape([b, c_in, rows * wide]);
+    let grad = grad
+        .pad((0, 2 * d, 0, 0), PadMode::Constant(0.0))
+        .reshape([b, c_out, n]);
+    let mut taps = Vec::with_capacity(9);
+    for i in 0..3 {
+        for j in 0..3 {
+            let start = i * d * wide + j * d;
+            let window = padded.clone().slice([0..b, 0..c_in, start..start + n]);
+            let per_sample = grad.clone().matmul(window.swap_dims(1, 2));
+            taps.push(per_sample.sum_dim(0));
+        }
+    }
+    let taps = Tensor::cat(taps, 0).reshape([3, 3, c_out, c_in]);
+    contiguous(taps.permute([2, 3, 0, 1]))
+}
+
+impl TapConvBackend for Flex {
+    fn tap_conv3x3(
+        x: FloatTensor<Self>,
+        weight: FloatTensor<Self>,
+        dilation: usize,
+    ) -> FloatTensor<Self> {
+        unwrap(forward(wrap(x), wrap(weight), dilation))
+    }
+}
+
+#[derive(Debug)]
+struct TapConvBackward;
+
+impl Backward<Flex, 2> for TapConvBackward {
+    /// The input, the weights and the dilation.
+    type State = (FloatTensor<Flex>, FloatTensor<Flex>, usize);
+
+    fn backward(self, ops: Ops<Self::State, 2>, grads: &mut Gradients, _: &mut Checkpointer) {
+        let [node_x, node_weight] = ops.parents;
+        let grad: Tensor<4> = wrap(grads.consume::<Flex>(&ops.node));
+        let (x, weight, dilation) = ops.state;
+        if let Some(node) = node_x {
+            let dx = input_grad(grad.clone(), wrap(weight), dilation);
+            grads.register::<Flex>(node.id, unwrap(dx));
+        }
+        if let Some(node) = node_weight {
+            let dw = weight_grad(wrap(x), grad, dilation);
+            grads.register::<Flex>(node.id, unwrap(dw));
+        }
+    }
+}
+
+impl<C: CheckpointStrategy> TapConvBackend for Autodiff<Flex, C> {
+    fn tap_conv3x3(
+        x: FloatTensor<Self>,
+        weight: FloatTensor<Self>,
+        dilation: usize,
+    ) -> FloatTensor<Self> {
+        match TapConvBackward
+            .prepare::<C>([x.node(), weight.node()])
+            .compute_bound()
+            .stateful()
+        {
+            OpsKind::Tracked(prep) => {
+                let x = x.primitive().clone();
+                let weight = weight.primitive().clone();
+                let out = Flex::tap_conv3x3(x.clone(), weight.clone(), dilation);
+                prep.finish((x, weight, dilation), out)
+            }
+            OpsKind::UnTracked(prep) => prep.finish(Flex::tap_conv3x3(
+                x.into_primitive(),
+                weight.into_primitive(),
+                dilation,
+            )),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use burn::nn::PaddingConfig2d;
+    use burn::nn::conv::{Conv2d, Conv2dConfig};
+    use burn::prelude::*;
+    use burn::tensor::Distribution;
+
+    use super::{on_autodiff_flex, tap_conv};
+    use crate::model::conv::conv2d;
+
+    fn max_diff<const D: usize>(a: Tensor<D>, b: Tensor<D>) -> f32 {
+        (a - b).abs().max().into_scalar()
+    }
+
+    fn max_abs<const D: usize>(a: Tensor<D>) -> f32 {
+        a.abs().max().into_scalar()
+    }
+
+    /// Forward and all three gradients against burn's autodiff convolution, for channel counts
+    /// on both sides of the tap rule (forward and input gradient each), dilations 1, 2 and 4, a
+    /// batch of two, and a map narrower than the dilated kernel. Dilation 1 goes through
+    /// [`conv2d`], the others through [`tap_conv`] itself (`conv2d` leaves them to burn).
+    #[test]
+    fn gradients_match_burn_convolution() {
+        let device = Device::flex().autodiff();
+        device.seed(7);
+        for (c_in, c_out, d, bias, [b, h, w]) in [
+            (8, 8, 1, true, [1, 6, 7]),
+            (32, 16, 2, false, [2, 5, 6]),
+            (256, 8, 4, true, [1, 3, 9]),
+            (16, 40, 1, true, [2, 4, 4]),
+        ] {
+            let conv: Conv2d = Conv2dConfig::new([c_in, c_out], [3, 3])
+                .with_dilation([d, d])
+                .with_padding(PaddingConfig2d::Explicit(d, d, d, d))
+                .with_bias(bias)
+                .init(&device);
+            let x = Tensor::<4>::random([b, c_in, h, w], Distribution::Normal(0.0, 1.0), &device);
+            let r = Tensor::<4>::random([b, c_out, h, w], Distribution::Normal(0.0, 1.0), &device);
+            assert!(on_autodiff_flex(&x));
+            let run = |tapped: bool| {
+                let x = x.clone().detach().require_grad();
+                let out = match (tapped, d) {
+                    (false, _) => conv.forward(x.clone()),
+                    (true, 1) => conv2d(&conv, x.clone()),
+                    (true, _) => {
+                        let out = tap_conv(x.clone(), conv.weight.val(), d);
+                        match &conv.bias {
+                            Some(b) => out + b.val().reshape([1, -1, 1, 1]),
+                            None => out,
+                        }
+                    }
+                };
+                let grads = (out.clone() * r.clone()).sum().backward();
+                let gx = x.grad(&grads).expect("input grad");
+                let gw = conv.weight.grad(&grads).expect("weight grad");
+                let gb = conv
+                    .bias
+                    .as_ref()
+                    .map(|p| p.grad(&grads).expect("bias grad"));
+                (out.inner(), gx, gw, gb)
+            };
+            let (y0, gx0, gw0, gb0) = run(false);
+            let (y1, gx1, gw1, gb1) = run(true);
+            let case = format!("{c_in}->{c_out} d{d} batch {b} {h}x{w}");
+            let tol = |t: f32| 1e-5 * (1.0 + t);
+            let e = max_diff(y1, y0.clone());
+            assert!(e < tol(max_abs(y0)), "{case}: forward {e}");
+            let e = max_diff(gx1, gx0.clone());
+            assert!(e < tol(max_abs(gx0)), "{case}: input gradient {e}");
+            assert_eq!(gw1.dims(), [c_out, c_in, 3, 3]);
+            let e = max_diff(gw1, gw0.clone());
+            assert!(e < tol(max_abs(gw0)), "{case}: weight gradient {e}");
+            if let (Some(a), Some(b)) = (gb1, gb0) {
+                let e = max_diff(a, b.clone());
+                assert!(e < tol(max_abs(b)), "{case}: bias gradient {e}");
+            }
+        }
+    }
+
+    /// Without autodiff, or on another path than flex, nothing routes to the extension.
+    #[test]
+    fn only_autodiff_flex_tensors_take_the_extension() {
+        let x = Tensor::<4>::zeros([1, 2, 3, 3], &Device::flex());
+        assert!(!on_autodiff_flex(&x));
+        assert!(on_autodiff_flex(&x.autodiff()));
+    }
+}

@@ -16,7 +16,8 @@
 //! The operation is registered with burn's autodiff through a backend extension (the
 //! `#[backend_extension]` route burn 0.22 provides for custom backward passes). Other backends
 //! keep burn's convolution: [`super::conv::conv2d`] only calls [`tap_conv`] for tensors on
-//! flex under autodiff.
+//! flex under autodiff, and only for undilated kernels (docs/train.md has the measurements).
+//! The module exists with the crate's `autodiff` feature, which the train crate enables.
 
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
 use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;

@@ -113,8 +113,9 @@ impl PoseTrainingConfig {
             // DenseFusion's loss (docs/train.md: 59 against 75 mm after 2,000 samples), a faster
             // learning rate, an Adam step every 2 samples, the last 4 epochs at 0.3x the rate,
             // and no refiner (its margins are not reached in that time). With seed 0, 12
-            // epochs pass the acceptance test's 50 % (54.7 %; 10 gave 49.8 %); seeds 1-3 gave
-            // 30.1, 51.0 and 33.2 %.
+            // epochs passed the acceptance test's 50 % (54.7 %; 10 gave 49.8 %); seeds 1-3 gave
+            // 30.1, 51.0 and 33.2 %; seed 0 again after the tap backward (rounding-level
+            // differences) 48.8 %.
             "quick" => {
                 let estimator = PoseNetConfig::cpu(500, num_objects)
                     .with_centre_points(true)

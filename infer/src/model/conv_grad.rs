@@ -31,7 +31,7 @@ use burn::backend::{
 use burn::prelude::*;
 use burn::tensor::ops::{ConvOptions, PadMode};
 
-use super::conv::taps_efficient;
+use super::conv::{TapWindows, tap, tap_sum, taps_efficient};
 
 /// The extension: a 3x3 convolution at stride 1, padding and dilation `dilation`, one group,
 /// no bias.
@@ -88,40 +88,6 @@ fn tap_weights(weight: Tensor<4>) -> Tensor<3> {
     contiguous(weight.permute([2, 3, 0, 1]).reshape([9, c_out, c_in]))
 }
 
-/// `sum_(i, j) A_ij . x_pad[:, y + i d, x + j d]` over the nine taps, where `A_ij` is
-/// `weights(3 i + j)` (`[1, C_out, C_in]`) and `x` is padded by `d` on every side: the
-/// forward of [`super::conv`]'s tap products with the weights given per tap.
-fn tap_sum(x: Tensor<4>, d: usize, weights: impl Fn(usize) -> Tensor<3>) -> Tensor<4> {
-    let [b, c_in, h, w] = x.dims();
-    let wide = w + 2 * d;
-    let n = h * wide;
-    let rows = h + 2 * d + 1;
-    let padded = x
-        .pad((d, d, d, d + 1), PadMode::Constant(0.0))
-        .reshape([b, c_in, rows * wide]);
-    let mut sum: Option<Tensor<3>> = None;
-    for i in 0..3 {
-        for j in 0..3 {
-            let start = i * d * wide + j * d;
-            let window = padded.clone().slice([0..b, 0..c_in, start..start + n]);
-            let part = weights(3 * i + j).matmul(window);
-            sum = Some(match sum {
-                None => part,
-                Some(s) => s + part,
-            });
-        }
-    }
-    let sum = sum.expect("nine taps");
-    let c_out = sum.dims()[1];
-    sum.reshape([b, c_out, h, wide])
-        .slice([0..b, 0..c_out, 0..h, 0..w])
-}
-
-fn tap(taps: &Tensor<3>, k: usize) -> Tensor<3> {
-    let [_, c_out, c_in] = taps.dims();
-    taps.clone().slice([k..k + 1, 0..c_out, 0..c_in])
-}
-
 fn flex_conv(x: Tensor<4>, weight: Tensor<4>, d: usize) -> Tensor<4> {
     burn::tensor::module::conv2d(x, weight, None, ConvOptions::new([1, 1], [d, d], [d, d], 1))
 }
@@ -156,27 +122,18 @@ pub(crate) fn input_grad(grad: Tensor<4>, weight: Tensor<4>, dilation: usize) ->
 /// batch. (One product with the nine windows side by side, `[C_out, P] x [P, 9 C_in]`, was
 /// slower on most of the encoder's shapes: the copy costs more than the longer product saves.)
 pub(crate) fn weight_grad(x: Tensor<4>, grad: Tensor<4>, dilation: usize) -> Tensor<4> {
-    let [b, c_in, h, w] = x.dims();
+    let [b, c_in, _, _] = x.dims();
     let c_out = grad.dims()[1];
-    let d = dilation;
-    let wide = w + 2 * d;
-    let n = h * wide;
-    let rows = h + 2 * d + 1;
-    let padded = x
-        .pad((d, d, d, d + 1), PadMode::Constant(0.0))
-        .reshape([b, c_in, rows * wide]);
+    let windows = TapWindows::new(x, dilation);
     let grad = grad
-        .pad((0, 2 * d, 0, 0), PadMode::Constant(0.0))
-        .reshape([b, c_out, n]);
-    let mut taps = Vec::with_capacity(9);
-    for i in 0..3 {
-        for j in 0..3 {
-            let start = i * d * wide + j * d;
-            let window = padded.clone().slice([0..b, 0..c_in, start..start + n]);
-            let per_sample = grad.clone().matmul(window.swap_dims(1, 2));
-            taps.push(per_sample.sum_dim(0));
-        }
-    }
+        .pad((0, 2 * dilation, 0, 0), PadMode::Constant(0.0))
+        .reshape([b, c_out, windows.len]);
+    let taps: Vec<Tensor<3>> = (0..9)
+        .map(|k| {
+            let per_sample = grad.clone().matmul(windows.window(k).swap_dims(1, 2));
+            per_sample.sum_dim(0)
+        })
+        .collect();
     let taps = Tensor::cat(taps, 0).reshape([3, 3, c_out, c_in]);
     contiguous(taps.permute([2, 3, 0, 1]))
 }

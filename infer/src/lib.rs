@@ -19,6 +19,7 @@
 pub mod backend;
 pub mod batch;
 pub mod bench;
+pub mod device_rng;
 pub mod error;
 pub mod eval;
 pub mod metrics;

@@ -194,7 +194,7 @@ mod tests {
     #[test]
     fn taps_match_burn_convolution() {
         let device = Device::default();
-        device.seed(3);
+        let _rng = crate::device_rng::seeded(&device, 3);
         for (c_in, c_out, dilation, bias, [h, w]) in [
             (256, 8, 1, false, [5, 7]),
             (256, 16, 2, true, [6, 5]),
@@ -225,6 +225,7 @@ mod tests {
 
     #[test]
     fn other_shapes_stay_with_burn() {
+        let _rng = crate::device_rng::turn();
         let few_inputs = conv(64, 64, 1, false);
         assert!(!tap_shaped(&few_inputs));
         let strided = Conv2dConfig::new([256, 8], [3, 3])

@@ -221,7 +221,7 @@ mod tests {
     #[test]
     fn gradients_match_burn_convolution() {
         let device = Device::flex().autodiff();
-        device.seed(7);
+        let _rng = crate::device_rng::seeded(&device, 7);
         for (c_in, c_out, d, bias, [b, h, w]) in [
             (8, 8, 1, true, [1, 6, 7]),
             (32, 16, 2, false, [2, 5, 6]),

@@ -60,9 +60,13 @@ mod tests {
 
     /// Against burn's own bilinear `interpolate` (which the DenseFusion fixture test checks
     /// against PyTorch) for both corner conventions, up and down, odd and even sizes.
+    /// The two sum in different orders (a product of matrices against burn's per-pixel
+    /// lerp), so they differ by a few f32 ulps of values up to ~4: 2e-6 once failed on CI.
+    /// A wrong weight or corner rule errs by 1e-2 or more.
     #[test]
     fn matches_burn_interpolate() {
         let device = Device::default();
+        let _rng = crate::device_rng::seeded(&device, 1);
         let x = Tensor::<4>::random([2, 3, 5, 7], Distribution::Normal(0.0, 1.0), &device);
         for align_corners in [true, false] {
             for out in [[10, 14], [15, 20], [1, 1], [2, 3], [6, 6], [3, 4]] {
@@ -73,7 +77,7 @@ mod tests {
                 let got = resize_bilinear(x.clone(), out, align_corners);
                 assert_eq!(got.dims(), expected.dims());
                 let err: f32 = (got - expected).abs().max().into_scalar();
-                assert!(err < 2e-6, "{out:?} align {align_corners}: max error {err}");
+                assert!(err < 1e-5, "{out:?} align {align_corners}: max error {err}");
             }
         }
     }

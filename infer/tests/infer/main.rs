@@ -4,16 +4,6 @@
 #[path = "../../../scenes/tests/common/mod.rs"]
 mod common;
 
-use std::sync::{Mutex, MutexGuard};
-
-/// burn's device generator is one per process: tests that initialise networks or seed it take
-/// turns, so a seeded initialisation is not interleaved with another test's draws.
-static DEVICE_RNG: Mutex<()> = Mutex::new(());
-
-fn rng_turn() -> MutexGuard<'static, ()> {
-    DEVICE_RNG.lock().unwrap_or_else(|e| e.into_inner())
-}
-
 mod densefusion_fixture;
 mod eval;
 mod metrics;

@@ -385,7 +385,7 @@ mod tests {
     #[test]
     fn a_batch_gives_the_sum_of_its_samples_gradients() {
         let dev = Device::flex().autodiff();
-        dev.seed(3);
+        let _rng = pam_infer::device_rng::seeded(&dev, 3);
         let net_cfg = PoseNetConfig::cpu(24, 2)
             .with_crop_scale(1.0)
             .with_sites(Vec::new());

@@ -1,17 +1,9 @@
 //! Helpers of the classification tests: the lock on burn's global generator and tiny configs.
 
-use std::sync::{Mutex, MutexGuard};
-
 use pam_infer::model::classify::{ClassifierConfig, PointNetConfig};
 use pam_train::classify::{ClassifyTrainingConfig, LrSchedule, OptimizerConfig};
 
-/// burn's flex generator is one global: tests that seed it and draw from it (every network
-/// initialisation, every dropout mask) take turns.
-static DEVICE_RNG: Mutex<()> = Mutex::new(());
-
-pub fn device_rng_turn() -> MutexGuard<'static, ()> {
-    DEVICE_RNG.lock().unwrap_or_else(|e| e.into_inner())
-}
+pub use pam_infer::device_rng::turn as device_rng_turn;
 
 /// Plain PointNet on 3 classes, Adam at `lr`, constant rate.
 pub fn tiny_pointnet(lr: f64) -> ClassifyTrainingConfig {

@@ -5,14 +5,9 @@ mod overfit;
 mod resume;
 
 use std::path::Path;
-use std::sync::Mutex;
 
 use pam_render::job::{JobConfig, run_job};
 use scenes::preset::Preset;
-
-/// burn's device generator (dropout, initialisation) is shared by the whole process: tests
-/// that compare bytes must not train at the same time.
-pub static DEVICE_RNG: Mutex<()> = Mutex::new(());
 
 /// Renders `scenes` scenes x `views` views of the built-in objects at 320x240 into `dir`.
 pub fn render(dir: &Path, scenes: u32, views: u32, seed: u64) {

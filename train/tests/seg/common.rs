@@ -2,20 +2,13 @@
 //! and a tiny rendered dataset.
 
 use std::path::Path;
-use std::sync::{Mutex, MutexGuard};
 
 use image::{GrayImage, ImageBuffer, Luma, Rgb, RgbImage};
 use pam_render::job::{JobConfig, run_job};
 use scenes::preset::Preset;
 use scenes::{AnnotatedFrame, AnnotatedObject, Intrinsics, Pose};
 
-/// burn's flex generator is one global: tests that seed it and draw from it (every network
-/// initialisation) take turns.
-static DEVICE_RNG: Mutex<()> = Mutex::new(());
-
-pub fn device_rng_turn() -> MutexGuard<'static, ()> {
-    DEVICE_RNG.lock().unwrap_or_else(|e| e.into_inner())
-}
+pub use pam_infer::device_rng::turn as device_rng_turn;
 
 /// A mask of `w x h` with 255 inside the half-open box `[x0, x1) x [y0, y1)`.
 pub fn box_mask(w: u32, h: u32, [x0, y0, x1, y1]: [u32; 4]) -> GrayImage {

@@ -252,6 +252,7 @@ mod tests {
 
     #[test]
     fn plain_dgcnn_has_1_809_576_parameters() {
+        let _rng = crate::device_rng::turn();
         // PyTorch-style counts: weights (+ biases), BatchNorm gamma + beta.
         let bn = |c: usize| 2 * c;
         let edge = |c_in: usize, c_out: usize| 2 * c_in * c_out + bn(c_out);
@@ -269,6 +270,7 @@ mod tests {
 
     #[test]
     fn pams_add_the_design_notes_18_980_and_210_945() {
+        let _rng = crate::device_rng::turn();
         let device = Device::flex();
         let plain = trainable_params(&DgcnnConfig::plain().init(&device));
         let with = DgcnnConfig::new().init(&device);
@@ -284,7 +286,7 @@ mod tests {
     #[test]
     fn output_shapes_with_and_without_pams() {
         let device = Device::flex();
-        device.seed(4);
+        let _rng = crate::device_rng::seeded(&device, 4);
         let points = Tensor::<3>::random([2, 3, 64], Distribution::Normal(0.0, 1.0), &device);
         for config in [
             DgcnnConfig::plain().with_k(4),
@@ -303,7 +305,7 @@ mod tests {
     #[test]
     fn edgeconv_factored_form_equals_the_conv_on_edge_features() {
         let device = Device::flex();
-        device.seed(5);
+        let _rng = crate::device_rng::seeded(&device, 5);
         let conv = EdgeConv::new(6, 8, &device);
         let x = Tensor::<3>::random([2, 16, 6], Distribution::Normal(0.0, 1.0), &device);
         let idx = knn(x.clone(), 4, KnnMethod::Device);
@@ -315,7 +317,7 @@ mod tests {
     #[test]
     fn one_backward_reaches_the_first_and_last_layers() {
         let device = Device::flex().autodiff();
-        device.seed(6);
+        let _rng = crate::device_rng::seeded(&device, 6);
         let net = DgcnnConfig::new().with_k(4).init(&device);
         // B = 4: BatchNorm over a batch of two maps every input to +-1, so its backward is zero.
         let points = Tensor::<3>::random([4, 3, 32], Distribution::Normal(0.0, 1.0), &device);

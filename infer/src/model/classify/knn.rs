@@ -215,7 +215,7 @@ mod tests {
     #[ignore = "timing, prints only"]
     fn topk_time() {
         let device = Device::flex();
-        device.seed(12);
+        let _rng = crate::device_rng::seeded(&device, 12);
         let x = Tensor::<3>::random([4, 1024, 64], burn::tensor::Distribution::Default, &device);
         for method in [
             KnnMethod::Device,

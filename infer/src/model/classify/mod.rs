@@ -134,6 +134,7 @@ mod tests {
 
     #[test]
     fn counts_split_trained_weights_from_batchnorm_state() {
+        let _rng = crate::device_rng::turn();
         let device = Device::flex();
         let net = ClassifierConfig::Dgcnn(DgcnnConfig::new()).init(&device);
         let counts = net.param_counts();
@@ -153,7 +154,7 @@ mod tests {
     #[test]
     fn both_classifiers_give_logits_and_only_pointnet_a_regulariser() {
         let device = Device::flex();
-        device.seed(8);
+        let _rng = crate::device_rng::seeded(&device, 8);
         let points = Tensor::<3>::random([2, 3, 64], Distribution::Normal(0.0, 1.0), &device);
         for (config, has_reg) in [
             (ClassifierConfig::PointNet(PointNetConfig::new()), true),
@@ -190,7 +191,7 @@ mod tests {
     #[ignore = "timing, prints only"]
     fn forward_time() {
         let device = Device::flex();
-        device.seed(9);
+        let _rng = crate::device_rng::seeded(&device, 9);
         let points = Tensor::<3>::random([2, 3, 64], Distribution::Normal(0.0, 1.0), &device);
         for (name, config) in [
             (

@@ -211,6 +211,7 @@ mod tests {
 
     #[test]
     fn plain_pointnet_has_3_480_049_parameters() {
+        let _rng = crate::device_rng::turn();
         // T-Net(K): conv K->64, 64->128, 128->1024 (+BN), fc 1024->512, 512->256 (+BN), fc 256->K*K.
         let tnet = |k: usize| {
             conv_bn(k, 64)
@@ -253,6 +254,7 @@ mod tests {
 
     #[test]
     fn pams_add_the_design_notes_945_3_521_and_210_945() {
+        let _rng = crate::device_rng::turn();
         let device = Device::flex();
         let plain = trainable_params(&PointNetConfig::plain().init(&device));
         let with = PointNetConfig::new().init(&device);
@@ -264,7 +266,7 @@ mod tests {
     #[test]
     fn output_shapes_with_and_without_pams() {
         let device = Device::flex();
-        device.seed(1);
+        let _rng = crate::device_rng::seeded(&device, 1);
         let points = Tensor::<3>::random([2, 3, 64], Distribution::Normal(0.0, 1.0), &device);
         for config in [
             PointNetConfig::plain(),
@@ -287,7 +289,7 @@ mod tests {
     #[test]
     fn logits_do_not_depend_on_the_point_order() {
         let device = Device::flex();
-        device.seed(2);
+        let _rng = crate::device_rng::seeded(&device, 2);
         let net = PointNetConfig::new().init(&device);
         let n: usize = 64;
         let points = Tensor::<3>::random([2, 3, n], Distribution::Normal(0.0, 1.0), &device);
@@ -303,7 +305,7 @@ mod tests {
     #[test]
     fn one_backward_reaches_the_first_and_last_layers() {
         let device = Device::flex().autodiff();
-        device.seed(3);
+        let _rng = crate::device_rng::seeded(&device, 3);
         let net = PointNetConfig::new().init(&device);
         // B = 4: BatchNorm over a batch of two maps every input to +-1, so its backward is zero.
         let points = Tensor::<3>::random([4, 3, 32], Distribution::Normal(0.0, 1.0), &device);

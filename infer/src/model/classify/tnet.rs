@@ -92,7 +92,7 @@ mod tests {
     #[test]
     fn a_fresh_tnet_returns_the_identity_for_any_input() {
         for (device, k) in [(Device::flex(), 3), (Device::flex().autodiff(), 5)] {
-            device.seed(7);
+            let _rng = crate::device_rng::seeded(&device, 7);
             let net = TNet::new(k, &device);
             let x = Tensor::<3>::random([2, k, 16], Distribution::Normal(0.0, 3.0), &device);
             let a = net.forward(x);

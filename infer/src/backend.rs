@@ -42,3 +42,17 @@ pub fn device(name: Option<&str>) -> Result<Device> {
         Some(other) => Err(unknown(other)),
     }
 }
+
+/// The CPU device the jobs without a `--device` option run on (the quickstart, parameter
+/// counts, benchmarks): flex where compiled in, else burn's default (ndarray in a
+/// `--no-default-features --features ndarray` build).
+pub fn cpu() -> Device {
+    #[cfg(feature = "flex")]
+    {
+        Device::flex()
+    }
+    #[cfg(not(feature = "flex"))]
+    {
+        Device::default()
+    }
+}

@@ -280,14 +280,7 @@ const DEFAULT_BACKEND: &str = if cfg!(feature = "flex") {
 };
 
 fn default_device() -> Device {
-    #[cfg(feature = "flex")]
-    {
-        Device::flex().autodiff()
-    }
-    #[cfg(not(feature = "flex"))]
-    {
-        Device::default().autodiff()
-    }
+    pam_infer::backend::cpu().autodiff()
 }
 
 fn sync(device: &Device) -> Result<()> {

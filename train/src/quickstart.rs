@@ -10,7 +10,6 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use burn::prelude::*;
 use pam_infer::batch::{MaskSource, SplitRun, run_split, split_images};
 use pam_infer::eval::{EvalOptions, EvalReport, SymmetrySource, evaluate};
 use pam_infer::overlay::{OverlayOptions, overlay_image};
@@ -207,12 +206,12 @@ pub fn run_quickstart(q: &Quickstart) -> Result<QuickstartReport> {
         catalogue: &catalogue,
         inputs: vec![train_split.display().to_string()],
     };
-    let device = Device::flex().autodiff();
+    let device = pam_infer::backend::cpu().autodiff();
     let training = run_pose_training(config, &data, &run_dir, resume, device, q.progress)?;
     let weights_dir = run_dir.join("best");
 
     tracing::info!("quickstart 3/5: estimating the test poses with pam-infer");
-    let estimator = PoseEstimator::load(&weights_dir, Device::flex())?
+    let estimator = PoseEstimator::load(&weights_dir, pam_infer::backend::cpu())?
         .with_options(EstimatorOptions::default());
     let test = BopSplit::open(&test_split)?;
     let run = SplitRun {

@@ -8,7 +8,7 @@ mod cli;
 
 const EXAMPLES: &str = "\
 Examples:
-  # everything on built-in defaults: render, train, estimate, evaluate, draw (~8 min)
+  # everything on built-in defaults: render, train, estimate, evaluate, draw (12-15 min)
   pam-train quickstart --out quickstart
 
   # render a dataset of the built-in objects, then train the CPU-sized network on it (~1 h)
@@ -18,6 +18,10 @@ Examples:
 
   # continue that run after an interruption, from its last checkpoint
   pam-train pose --out runs/demo --resume --data datasets/demo/train_pbr --val datasets/demo/test
+
+  # two seeds side by side (a core each); the one that validates best is copied to best/
+  pam-train pose --data datasets/demo/train_pbr --val datasets/demo/test --preset quick \\
+            --seeds 0,1 --out runs/demo-seeds
 
   # DenseFusion's LineMod schedule on real meshes (a GPU build: --features wgpu)
   pam-train pose --data lm/train --val lm/test --models lm/models --preset linemod \\

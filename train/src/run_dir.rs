@@ -207,26 +207,33 @@ impl RunDir {
         name: &str,
         fill: impl FnOnce(&Path) -> Result<()>,
     ) -> Result<()> {
-        let target = self.weights_dir(name);
-        let tmp = self
-            .root
-            .join(format!(".{name}.{}.tmp", std::process::id()));
-        if tmp.exists() {
-            fs::remove_dir_all(&tmp).map_err(|e| io(&tmp, e))?;
-        }
-        fill(&tmp)?;
-        let old = self
-            .root
-            .join(format!(".{name}.{}.old", std::process::id()));
-        if target.exists() {
-            fs::rename(&target, &old).map_err(|e| io(&target, e))?;
-        }
-        fs::rename(&tmp, &target).map_err(|e| io(&target, e))?;
-        if old.exists() {
-            fs::remove_dir_all(&old).map_err(|e| io(&old, e))?;
-        }
-        Ok(())
+        replace_dir(&self.weights_dir(name), fill)
     }
+}
+
+/// Replaces the folder `target` by what `fill` writes into a temporary folder beside it: the
+/// temporary folder is renamed over the old one, so `target` is always whole (the old folder
+/// or the new one).
+pub fn replace_dir(target: &Path, fill: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    let parent = target.parent().unwrap_or(Path::new("."));
+    let name = target
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = parent.join(format!(".{name}.{}.tmp", std::process::id()));
+    if tmp.exists() {
+        fs::remove_dir_all(&tmp).map_err(|e| io(&tmp, e))?;
+    }
+    fill(&tmp)?;
+    let old = parent.join(format!(".{name}.{}.old", std::process::id()));
+    if target.exists() {
+        fs::rename(target, &old).map_err(|e| io(target, e))?;
+    }
+    fs::rename(&tmp, target).map_err(|e| io(target, e))?;
+    if old.exists() {
+        fs::remove_dir_all(&old).map_err(|e| io(&old, e))?;
+    }
+    Ok(())
 }
 
 /// Fails unless the config a run is resumed with (`asked`) is the one it was started with

@@ -7,4 +7,5 @@ pub mod export;
 pub mod pose;
 pub mod presets;
 pub mod quickstart;
+pub mod restarts;
 pub mod seg;

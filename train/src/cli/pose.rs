@@ -119,6 +119,10 @@ pub struct PoseArgs {
     /// Override the config's seed.
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Train once per seed, side by side (one process each, the threads shared out), into
+    /// OUT/seed-S/, then copy the best/ weights of the seed that validates best to OUT/best/.
+    #[arg(long, value_delimiter = ',', conflicts_with = "seed")]
+    pub seeds: Vec<u64>,
     /// Override the config's samples per forward pass (grouped by crop size).
     #[arg(long)]
     pub batch_size: Option<usize>,
@@ -530,6 +534,9 @@ pub fn prepare(args: &PoseArgs) -> Result<Prepared> {
 }
 
 pub fn run(args: PoseArgs) -> Result<()> {
+    if !args.seeds.is_empty() {
+        return super::restarts::run(&args);
+    }
     let p = prepare(&args)?;
     let device = pam_infer::backend::device(args.device.as_deref())?.autodiff();
     eprintln!(

@@ -1,7 +1,9 @@
 //! Training the estimator and the refiner: the config and its presets ([`config`]), the
-//! per-sample steps ([`trainer`]) and the run around them ([`run`]).
+//! per-sample steps ([`trainer`]), the run around them ([`run`]) and several seeds of one run
+//! with the best kept ([`restarts`]).
 
 pub mod config;
+pub mod restarts;
 pub mod run;
 pub mod trainer;
 

@@ -1,7 +1,9 @@
 //! Pose training end to end on tiny rendered data: the networks learn (one frame overfits
-//! below 5 mm), and a resumed run continues exactly where it stopped.
+//! below 5 mm), a resumed run continues exactly where it stopped, and several seeds side by
+//! side keep the one that validates best.
 
 mod overfit;
+mod restarts;
 mod resume;
 
 use std::path::Path;

@@ -103,7 +103,7 @@ fn progress_line(seed: u64, result: &Option<SeedResult>) -> String {
     match result {
         None => format!("seed {seed}: first epoch"),
         Some(r) => format!(
-            "seed {seed}: {} epochs, best {:.1} mm ({:.1}% < 0.1 d) at epoch {}",
+            "seed {seed}: {} epoch(s) done, best {:.1} mm ({:.1}% < 0.1 d) at epoch {}",
             r.epochs,
             r.val_distance_m * 1000.0,
             r.val_pass_rate * 100.0,

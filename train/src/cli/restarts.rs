@@ -175,18 +175,29 @@ pub fn run(args: &PoseArgs) -> Result<()> {
             {
                 None => running.push((seed, child)),
                 Some(status) if status.success() => {}
-                Some(status) => failed.push(format!(
-                    "seed {seed} ({status}; see {})",
-                    seed_dir(&args.out, seed).join(LOG_FILE).display()
-                )),
+                Some(status) => {
+                    let log = seed_dir(&args.out, seed).join(LOG_FILE);
+                    let last = fs::read_to_string(&log).unwrap_or_default();
+                    let last = last.lines().rev().find(|l| !l.trim().is_empty());
+                    failed.push(format!(
+                        "seed {seed} ({status}: {}; log {})",
+                        last.unwrap_or("no output").trim(),
+                        log.display()
+                    ))
+                }
             }
         }
         children = running;
     }
     bars.iter().for_each(ProgressBar::finish_and_clear);
     if !failed.is_empty() {
+        let kept = if failed.len() < seeds.len() {
+            "; the other seeds' runs are complete and kept"
+        } else {
+            ""
+        };
         return Err(TrainError::Invalid(format!(
-            "training failed for {}; the other seeds' runs are complete and kept",
+            "training failed for {}{kept}",
             failed.join(", ")
         )));
     }

@@ -23,4 +23,11 @@ pub enum TrainError {
     Invalid(String),
 }
 
+impl TrainError {
+    /// A file-system error on `path`.
+    pub fn io(path: &std::path::Path, e: std::io::Error) -> Self {
+        TrainError::Scenes(scenes::Error::io(path, e))
+    }
+}
+
 pub type Result<T> = std::result::Result<T, TrainError>;

@@ -30,10 +30,6 @@ const CHECKPOINTS: &str = "checkpoints";
 /// Complete checkpoints kept besides `best/` (older ones are removed).
 const KEEP: usize = 2;
 
-fn io(path: &Path, e: std::io::Error) -> TrainError {
-    TrainError::Scenes(scenes::Error::io(path, e))
-}
-
 /// An open run folder.
 #[derive(Debug, Clone)]
 pub struct RunDir {
@@ -54,7 +50,7 @@ impl RunDir {
                     .into(),
             });
         }
-        fs::create_dir_all(root).map_err(|e| io(root, e))?;
+        fs::create_dir_all(root).map_err(|e| TrainError::io(root, e))?;
         let json = serde_json::to_vec_pretty(config).expect("configs serialise");
         scenes::io::write_atomic(&config_path, &json)?;
         Ok(RunDir {
@@ -106,11 +102,12 @@ impl RunDir {
             .create(true)
             .append(true)
             .open(&path)
-            .map_err(|e| io(&path, e))?;
+            .map_err(|e| TrainError::io(&path, e))?;
         let mut text = serde_json::to_string(line).expect("metrics serialise");
         text.push('\n');
-        f.write_all(text.as_bytes()).map_err(|e| io(&path, e))?;
-        f.flush().map_err(|e| io(&path, e))
+        f.write_all(text.as_bytes())
+            .map_err(|e| TrainError::io(&path, e))?;
+        f.flush().map_err(|e| TrainError::io(&path, e))
     }
 
     /// Drops the metric lines written after `epoch` (`"epoch"` field), so a resumed run's log
@@ -146,8 +143,8 @@ impl RunDir {
             return Ok(Vec::new());
         }
         let mut out = Vec::new();
-        for entry in fs::read_dir(&dir).map_err(|e| io(&dir, e))? {
-            let entry = entry.map_err(|e| io(&dir, e))?;
+        for entry in fs::read_dir(&dir).map_err(|e| TrainError::io(&dir, e))? {
+            let entry = entry.map_err(|e| TrainError::io(&dir, e))?;
             let name = entry.file_name().to_string_lossy().to_string();
             if let Some(epoch) = name.strip_prefix("epoch-").and_then(|n| n.parse().ok())
                 && entry.path().join(STATE_FILE).is_file()
@@ -183,19 +180,19 @@ impl RunDir {
         let final_dir = dir.join(format!("epoch-{epoch:04}"));
         let tmp = dir.join(format!(".epoch-{epoch:04}.{}.tmp", std::process::id()));
         if tmp.exists() {
-            fs::remove_dir_all(&tmp).map_err(|e| io(&tmp, e))?;
+            fs::remove_dir_all(&tmp).map_err(|e| TrainError::io(&tmp, e))?;
         }
-        fs::create_dir_all(&tmp).map_err(|e| io(&tmp, e))?;
+        fs::create_dir_all(&tmp).map_err(|e| TrainError::io(&tmp, e))?;
         fill(&tmp)?;
         let json = serde_json::to_vec_pretty(state).expect("states serialise");
         scenes::io::write_atomic(&tmp.join(STATE_FILE), &json)?;
         if final_dir.exists() {
-            fs::remove_dir_all(&final_dir).map_err(|e| io(&final_dir, e))?;
+            fs::remove_dir_all(&final_dir).map_err(|e| TrainError::io(&final_dir, e))?;
         }
-        fs::rename(&tmp, &final_dir).map_err(|e| io(&final_dir, e))?;
+        fs::rename(&tmp, &final_dir).map_err(|e| TrainError::io(&final_dir, e))?;
         let all = self.list_checkpoints()?;
         for (_, old) in all.iter().take(all.len().saturating_sub(KEEP)) {
-            fs::remove_dir_all(old).map_err(|e| io(old, e))?;
+            fs::remove_dir_all(old).map_err(|e| TrainError::io(old, e))?;
         }
         Ok(final_dir)
     }
@@ -222,16 +219,16 @@ pub fn replace_dir(target: &Path, fill: impl FnOnce(&Path) -> Result<()>) -> Res
         .unwrap_or_default();
     let tmp = parent.join(format!(".{name}.{}.tmp", std::process::id()));
     if tmp.exists() {
-        fs::remove_dir_all(&tmp).map_err(|e| io(&tmp, e))?;
+        fs::remove_dir_all(&tmp).map_err(|e| TrainError::io(&tmp, e))?;
     }
     fill(&tmp)?;
     let old = parent.join(format!(".{name}.{}.old", std::process::id()));
     if target.exists() {
-        fs::rename(target, &old).map_err(|e| io(target, e))?;
+        fs::rename(target, &old).map_err(|e| TrainError::io(target, e))?;
     }
-    fs::rename(&tmp, target).map_err(|e| io(target, e))?;
+    fs::rename(&tmp, target).map_err(|e| TrainError::io(target, e))?;
     if old.exists() {
-        fs::remove_dir_all(&old).map_err(|e| io(&old, e))?;
+        fs::remove_dir_all(&old).map_err(|e| TrainError::io(&old, e))?;
     }
     Ok(())
 }

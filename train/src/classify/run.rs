@@ -255,8 +255,7 @@ pub fn run_classify_training(
                 written_by: format!("pam-train {}", env!("CARGO_PKG_VERSION")),
             };
             run.replace_weights(BEST_DIR, |dir| {
-                std::fs::create_dir_all(dir)
-                    .map_err(|e| TrainError::Scenes(scenes::Error::io(dir, e)))?;
+                std::fs::create_dir_all(dir).map_err(|e| TrainError::io(dir, e))?;
                 pam_infer::weights::native::save_module(
                     &trainer.model().valid(),
                     &dir.join(CLASSIFIER_FILE),

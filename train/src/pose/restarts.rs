@@ -117,15 +117,14 @@ pub fn install_choice(out: &Path, results: Vec<SeedResult>) -> Result<RestartsSu
 }
 
 fn copy_dir(from: &Path, to: &Path) -> Result<()> {
-    let io = |p: &Path, e| TrainError::Scenes(scenes::Error::io(p, e));
-    fs::create_dir_all(to).map_err(|e| io(to, e))?;
-    for entry in fs::read_dir(from).map_err(|e| io(from, e))? {
-        let entry = entry.map_err(|e| io(from, e))?;
+    fs::create_dir_all(to).map_err(|e| TrainError::io(to, e))?;
+    for entry in fs::read_dir(from).map_err(|e| TrainError::io(from, e))? {
+        let entry = entry.map_err(|e| TrainError::io(from, e))?;
         let (src, dst) = (entry.path(), to.join(entry.file_name()));
         if src.is_dir() {
             copy_dir(&src, &dst)?;
         } else {
-            fs::copy(&src, &dst).map_err(|e| io(&src, e))?;
+            fs::copy(&src, &dst).map_err(|e| TrainError::io(&src, e))?;
         }
     }
     Ok(())

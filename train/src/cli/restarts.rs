@@ -55,32 +55,40 @@ fn threads_per_run(runs: usize, rayon_num_threads: Option<&str>) -> usize {
     (total / runs).max(1)
 }
 
-fn io(path: &Path, e: std::io::Error) -> TrainError {
-    TrainError::Scenes(scenes::Error::io(path, e))
-}
-
-/// Starts one process for `seed` with its output in its run folder's log.
-fn spawn(args: &PoseArgs, shared: &[OsString], seed: u64, threads: usize) -> Result<Child> {
-    let dir = seed_dir(&args.out, seed);
-    let resume = dir.join(CONFIG_FILE).exists();
-    if resume && !args.resume {
+/// Whether `seed` continues a run in its folder; an error when the folder holds one and
+/// `--resume` was not given.
+fn continues(args: &PoseArgs, seed: u64) -> Result<bool> {
+    let config = seed_dir(&args.out, seed).join(CONFIG_FILE);
+    if config.exists() && !args.resume {
         return Err(TrainError::Config {
-            file: dir.join(CONFIG_FILE),
+            file: config,
             field: "run folder".into(),
             message: "already holds a run; pass --resume to continue the seeds' runs, or \
                       choose another --out"
                 .into(),
         });
     }
-    fs::create_dir_all(&dir).map_err(|e| io(&dir, e))?;
+    Ok(config.exists())
+}
+
+/// Starts one process for `seed` with its output in its run folder's log.
+fn spawn(
+    args: &PoseArgs,
+    shared: &[OsString],
+    seed: u64,
+    resume: bool,
+    threads: usize,
+) -> Result<Child> {
+    let dir = seed_dir(&args.out, seed);
+    fs::create_dir_all(&dir).map_err(|e| TrainError::io(&dir, e))?;
     let log_path = dir.join(LOG_FILE);
     let log = fs::OpenOptions::new()
         .create(true)
         .append(true)
         .open(&log_path)
-        .map_err(|e| io(&log_path, e))?;
-    let err_log = log.try_clone().map_err(|e| io(&log_path, e))?;
-    let exe = std::env::current_exe().map_err(|e| io(Path::new("pam-train"), e))?;
+        .map_err(|e| TrainError::io(&log_path, e))?;
+    let err_log = log.try_clone().map_err(|e| TrainError::io(&log_path, e))?;
+    let exe = std::env::current_exe().map_err(|e| TrainError::io(Path::new("pam-train"), e))?;
     let mut command = Command::new(exe);
     command
         .arg("pose")
@@ -96,7 +104,7 @@ fn spawn(args: &PoseArgs, shared: &[OsString], seed: u64, threads: usize) -> Res
     if resume {
         command.arg("--resume");
     }
-    command.spawn().map_err(|e| io(&dir, e))
+    command.spawn().map_err(|e| TrainError::io(&dir, e))
 }
 
 fn progress_line(seed: u64, result: &Option<SeedResult>) -> String {
@@ -132,9 +140,23 @@ pub fn run(args: &PoseArgs) -> Result<()> {
          (logs: train.log there)",
         args.out.display()
     );
-    let mut children = Vec::new();
-    for &seed in &seeds {
-        children.push((seed, spawn(args, &shared, seed, threads)?));
+    // Every folder is checked before any process starts, so a refusal leaves nothing running.
+    let resume = seeds
+        .iter()
+        .map(|&seed| continues(args, seed))
+        .collect::<Result<Vec<bool>>>()?;
+    let mut children: Vec<(u64, Child)> = Vec::new();
+    for (&seed, &resume) in seeds.iter().zip(&resume) {
+        match spawn(args, &shared, seed, resume, threads) {
+            Ok(child) => children.push((seed, child)),
+            Err(e) => {
+                for (_, mut child) in children {
+                    let _ = child.kill();
+                    let _ = child.wait();
+                }
+                return Err(e);
+            }
+        }
     }
 
     let show = std::io::IsTerminal::is_terminal(&std::io::stderr());
@@ -160,18 +182,19 @@ pub fn run(args: &PoseArgs) -> Result<()> {
         for (i, &seed) in seeds.iter().enumerate() {
             let result = seed_result(&seed_dir(&args.out, seed), seed).ok().flatten();
             let epochs = result.as_ref().map_or(0, |r| r.epochs);
+            let line = progress_line(seed, &result);
             if epochs > logged[i] {
                 logged[i] = epochs;
-                tracing::info!("{}", progress_line(seed, &result));
+                tracing::info!("{line}");
             }
-            bars[i].set_message(progress_line(seed, &result));
+            bars[i].set_message(line);
             bars[i].tick();
         }
         let mut running = Vec::new();
         for (seed, mut child) in children {
             match child
                 .try_wait()
-                .map_err(|e| io(&seed_dir(&args.out, seed), e))?
+                .map_err(|e| TrainError::io(&seed_dir(&args.out, seed), e))?
             {
                 None => running.push((seed, child)),
                 Some(status) if status.success() => {}

@@ -10,7 +10,7 @@ use pam_train::pose::PoseTrainingConfig;
 use pam_train::pose::restarts::{RESTARTS_FILE, RestartsSummary};
 use scenes::catalogue::{Catalogue, CatalogueOptions};
 
-fn pose(data: &Path, config: &Path, out: &Path, extra: &[&str]) -> Output {
+fn pose(data: &Path, config: &Path, out: &Path, seeds: &str, extra: &[&str]) -> Output {
     let split = data.join("train_pbr");
     Command::new(env!("CARGO_BIN_EXE_pam-train"))
         .arg("pose")
@@ -22,7 +22,7 @@ fn pose(data: &Path, config: &Path, out: &Path, extra: &[&str]) -> Output {
         .arg(config)
         .arg("--out")
         .arg(out)
-        .args(["--seeds", "3,4"])
+        .args(["--seeds", seeds])
         .args(extra)
         .env("RAYON_NUM_THREADS", "2")
         .output()
@@ -60,7 +60,7 @@ fn the_seed_that_validates_best_is_kept_and_a_rerun_resumes() {
     std::fs::write(&config_path, serde_json::to_vec(&config).unwrap()).unwrap();
     let out = runs.path().join("restarts");
 
-    let first = pose(data.path(), &config_path, &out, &[]);
+    let first = pose(data.path(), &config_path, &out, "3,4", &[]);
     assert!(
         first.status.success(),
         "{}",
@@ -82,16 +82,24 @@ fn the_seed_that_validates_best_is_kept_and_a_rerun_resumes() {
     let chosen = if s.chosen_seed == 3 { &three } else { &four };
     assert_eq!(&estimator(&out), chosen);
 
-    let again = pose(data.path(), &config_path, &out, &[]);
+    let again = pose(data.path(), &config_path, &out, "3,4", &[]);
     assert!(!again.status.success());
     let err = String::from_utf8_lossy(&again.stderr);
     assert!(err.contains("--resume") && err.contains("seed-3"), "{err}");
     assert_eq!(&estimator(&out), chosen, "a refused start changed best/");
+    // A new seed listed before a taken one: refused before anything starts.
+    let mixed = pose(data.path(), &config_path, &out, "5,3", &[]);
+    assert!(!mixed.status.success());
+    assert!(
+        !out.join("seed-5").exists(),
+        "seed 5 started although seed 3's folder was taken"
+    );
 
     let resumed = pose(
         data.path(),
         &config_path,
         &out,
+        "3,4",
         &["--resume", "--epochs", "2"],
     );
     assert!(

@@ -18,9 +18,11 @@
 //! weight tensor tap-major (a permuted view, so its shape and values are unchanged). Without
 //! that, each forward permutes the weights once.
 //!
-//! Under autodiff on flex, `conv_grad` takes the same-size 3x3 convolutions, with a backward
-//! made of tap products; other backends keep burn's convolution and its backward. Both
-//! compute the same sums in a different order (agreement to about 1e-6, tested).
+//! Under autodiff on flex, `conv_grad` takes the same-size 3x3 convolutions, with its own
+//! backward (im2col products on small maps, tap products on larger ones); other backends keep
+//! burn's convolution and its backward. Both compute the same sums in a different order
+//! (agreement to about 1e-6, tested). 1x1 convolutions at stride 1 are one matrix product per
+//! sample on every backend ([`matmul_1x1`]).
 
 use burn::nn::PaddingConfig2d;
 use burn::nn::conv::Conv2d;
@@ -57,23 +59,59 @@ pub fn tap_shaped(conv: &Conv2d) -> bool {
     same_size_3x3(conv) && taps_efficient(c_in, c_out)
 }
 
-/// `conv.forward(x)`. Without autodiff, through the tap products where [`uses_taps`] says so.
-/// Under autodiff on flex, the undilated [`same_size_3x3`] convolutions go through
-/// [`super::conv_grad`], whose backward is made of tap products too. Dilated ones stay with
-/// burn there: on the encoder's small dilated maps the `2d` padding columns that the products
-/// also compute cost more than they save (measured: 128->128 at 12x12, dilation 2, 3.2 against
-/// 2.1 ms forward and backward).
+/// `conv.forward(x)`. 1x1 kernels at stride 1 as matrix products ([`matmul_1x1`]). Without
+/// autodiff, the 3x3 ones through the tap products where [`uses_taps`] says so. Under autodiff
+/// on flex, the [`same_size_3x3`] convolutions go through [`super::conv_grad`]: the undilated
+/// ones on every map, the dilated ones on maps small enough for its im2col kernels
+/// ([`super::conv_grad::im2col_sized`]). Larger dilated maps stay with burn: there the `2d`
+/// padding columns that the tap products also compute cost more than they save.
 pub fn conv2d(conv: &Conv2d, x: Tensor<4>) -> Tensor<4> {
+    if pointwise_1x1(conv) {
+        return with_bias(matmul_1x1(x, conv.weight.val()), conv);
+    }
     #[cfg(all(feature = "autodiff", feature = "flex"))]
-    if same_size_3x3(conv) && conv.dilation[0] == 1 && super::conv_grad::on_autodiff_flex(&x) {
-        let out = super::conv_grad::tap_conv(x, conv.weight.val(), conv.dilation[0]);
-        return with_bias(out, conv);
+    if same_size_3x3(conv) && super::conv_grad::on_autodiff_flex(&x) {
+        let [_, _, h, w] = x.dims();
+        if conv.dilation[0] == 1 || super::conv_grad::im2col_sized(h, w) {
+            let out = super::conv_grad::tap_conv(x, conv.weight.val(), conv.dilation[0]);
+            return with_bias(out, conv);
+        }
     }
     if !uses_taps(conv, &x) {
         return conv.forward(x);
     }
     let out = tap_products(x, conv.weight.val(), conv.dilation[0]);
     with_bias(out, conv)
+}
+
+/// A 1x1 kernel at stride 1, one group, no padding: a matrix product over channels.
+pub fn pointwise_1x1(conv: &Conv2d) -> bool {
+    let [_, _, kh, kw] = conv.weight.dims();
+    [kh, kw] == [1, 1]
+        && conv.stride == [1, 1]
+        && conv.groups == 1
+        && matches!(
+            conv.padding,
+            PaddingConfig2d::Valid | PaddingConfig2d::Same | PaddingConfig2d::Explicit(0, 0, 0, 0)
+        )
+}
+
+/// The 1x1 convolution of `x` `[B, C_in, H, W]` with `weight` `[C_out, C_in, 1, 1]`, no bias,
+/// as one matrix product `[C_out, C_in] x [C_in, H W]` per sample. burn's convolution backward
+/// computes a 1x1 kernel's weight gradient as a convolution with the output gradient as an
+/// `H x W` kernel, one matrix-vector product per input channel: for the pyramid pooling's
+/// 2560->1024 bottleneck at 15x20 that was 69 of its 74 ms forward and backward (docs/train.md).
+/// A matmul's backward is two matrix products.
+pub(crate) fn matmul_1x1(x: Tensor<4>, weight: Tensor<4>) -> Tensor<4> {
+    let [b, c_in, h, w] = x.dims();
+    let c_out = weight.dims()[0];
+    let mut weight = weight.reshape([1, c_out, c_in]);
+    if b > 1 {
+        weight = weight.expand([b, c_out, c_in]);
+    }
+    weight
+        .matmul(x.reshape([b, c_in, h * w]))
+        .reshape([b, c_out, h, w])
 }
 
 fn with_bias(out: Tensor<4>, conv: &Conv2d) -> Tensor<4> {
@@ -220,6 +258,48 @@ mod tests {
             let a: Vec<f32> = conv.weight.val().into_data().try_to_vec::<f32>().unwrap();
             let b: Vec<f32> = stored.weight.val().into_data().try_to_vec::<f32>().unwrap();
             assert_eq!(a, b);
+        }
+    }
+
+    /// 1x1 convolutions as matrix products against burn's convolution: forward, and the
+    /// gradients of the input, the weight and the bias, with a batch of two.
+    #[test]
+    fn pointwise_matches_burn_convolution() {
+        let device = Device::default().autodiff();
+        let _rng = crate::device_rng::seeded(&device, 5);
+        let conv: Conv2d = Conv2dConfig::new([12, 7], [1, 1]).init(&device);
+        assert!(pointwise_1x1(&conv));
+        let x = Tensor::<4>::random([2, 12, 5, 6], Distribution::Normal(0.0, 1.0), &device);
+        let r = Tensor::<4>::random([2, 7, 5, 6], Distribution::Normal(0.0, 1.0), &device);
+        let run = |matmul: bool| {
+            let x = x.clone().detach().require_grad();
+            let out = if matmul {
+                conv2d(&conv, x.clone())
+            } else {
+                conv.forward(x.clone())
+            };
+            let grads = (out.clone() * r.clone()).sum().backward();
+            let gx = x.grad(&grads).expect("input grad");
+            let gw = conv.weight.grad(&grads).expect("weight grad");
+            let gb = conv
+                .bias
+                .as_ref()
+                .expect("bias")
+                .grad(&grads)
+                .expect("bias grad");
+            (out.inner(), gx, gw, gb.reshape([1, 7, 1, 1]))
+        };
+        let (a, b) = (run(true), run(false));
+        let pairs = [("output", a.0, b.0), ("input gradient", a.1, b.1)];
+        for (name, got, want) in pairs {
+            let err: f32 = (got - want).abs().max().into_scalar();
+            assert!(err < 1e-5, "{name}: max error {err}");
+        }
+        let pairs = [("weight gradient", a.2, b.2), ("bias gradient", a.3, b.3)];
+        for (name, got, want) in pairs {
+            let err: f32 = (got - want.clone()).abs().max().into_scalar();
+            let scale: f32 = want.abs().max().into_scalar();
+            assert!(err < 1e-5 * (1.0 + scale), "{name}: max error {err}");
         }
     }
 

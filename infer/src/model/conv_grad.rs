@@ -1,23 +1,27 @@
-//! Training's same-size 3x3 convolutions on burn-flex, with a backward made of tap products.
+//! Training's same-size 3x3 convolutions on burn-flex, with their own backward.
 //!
 //! burn's autodiff convolution computes the weight gradient as a convolution that takes the
 //! input channels as the batch and the output gradient as a `H x W` kernel, and the input
 //! gradient as a transposed convolution. On flex both run through im2col, and together they
-//! were the largest part of a training step (docs/train.md). With one product per kernel tap,
-//! as the forward of [`super::conv`] computes it:
+//! were the largest part of a training step (docs/train.md). Here, by map size:
 //!
-//! - weight gradient of tap `(i, j)`: `dY . X_ij^T`, one `[C_out, P] x [P, C_in]` product, where
-//!   `X_ij` is the padded input's window that the tap reads in the forward (`P` the output
-//!   pixels, counted with the `2d` padding columns, whose `dY` is zero);
-//! - input gradient: at stride 1 the transposed convolution is the convolution of `dY` with
-//!   the kernel flipped in both axes and its channel axes swapped, at the same padding; it goes
-//!   through the same forward.
+//! - maps up to [`IM2COL_MAX_PIXELS`] (the encoder's 15x20 stages): one im2col matrix and one
+//!   matrix product per sample for the forward and for each gradient
+//!   ([`super::conv_im2col`]), at every dilation;
+//! - larger maps: one product per kernel tap, as the forward of [`super::conv`] computes it:
+//!   - weight gradient of tap `(i, j)`: `dY . X_ij^T`, one `[C_out, P] x [P, C_in]` product,
+//!     where `X_ij` is the padded input's window that the tap reads in the forward (`P` the
+//!     output pixels, counted with the `2d` padding columns, whose `dY` is zero);
+//!   - input gradient: at stride 1 the transposed convolution is the convolution of `dY` with
+//!     the kernel flipped in both axes and its channel axes swapped, at the same padding; it
+//!     goes through the same forward.
 //!
 //! The operation is registered with burn's autodiff through a backend extension (the
 //! `#[backend_extension]` route burn 0.22 provides for custom backward passes). Other backends
 //! keep burn's convolution: [`super::conv::conv2d`] only calls [`tap_conv`] for tensors on
-//! flex under autodiff, and only for undilated kernels (docs/train.md has the measurements).
-//! The module exists with the crate's `autodiff` feature, which the train crate enables.
+//! flex under autodiff, and dilated kernels only on maps that take the im2col kernels
+//! (docs/train.md has the measurements). The module exists with the crate's `autodiff`
+//! feature, which the train crate enables.
 
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
 use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
@@ -29,9 +33,11 @@ use burn::backend::{
     Flex, backend_extension,
 };
 use burn::prelude::*;
+use burn::tensor::DType;
 use burn::tensor::ops::{ConvOptions, PadMode};
 
 use super::conv::{TapWindows, tap, tap_sum, taps_efficient};
+use super::conv_im2col::{self, Conv3x3};
 
 /// The extension: a 3x3 convolution at stride 1, padding and dilation `dilation`, one group,
 /// no bias.
@@ -138,12 +144,61 @@ pub(crate) fn weight_grad(x: Tensor<4>, grad: Tensor<4>, dilation: usize) -> Ten
     contiguous(taps.permute([2, 3, 0, 1]))
 }
 
+/// The largest map, in output pixels, whose convolutions take the
+/// [`im2col`](super::conv_im2col) kernels; larger maps take the tap products. Measured per
+/// convolution, forward and both gradients, on the full and the CPU-sized encoders
+/// (docs/train.md): im2col is faster on every map up to 15x20 (300 pixels), at every channel
+/// count and dilation there, and on 24x24 with few input channels; the tap products are
+/// faster from 30x40 (1,200 pixels) up, where the im2col matrix, nine times the input, no
+/// longer stays in the caches.
+pub const IM2COL_MAX_PIXELS: usize = 512;
+
+/// Whether an `h x w` map's convolutions take the im2col kernels ([`IM2COL_MAX_PIXELS`]).
+pub fn im2col_sized(h: usize, w: usize) -> bool {
+    h * w <= IM2COL_MAX_PIXELS
+}
+
+/// A flex tensor's values, contiguous (copied only if they are not already).
+fn values(t: &FloatTensor<Flex>) -> FloatTensor<Flex> {
+    t.to_contiguous()
+}
+
+fn slice(t: &FloatTensor<Flex>) -> &[f32] {
+    t.as_slice::<f32>().expect("a contiguous f32 tensor")
+}
+
+/// f32 tensors of the im2col-sized shapes go to the im2col kernels.
+fn im2col_case(x: &FloatTensor<Flex>, weight: &FloatTensor<Flex>, d: usize) -> Option<Conv3x3> {
+    let f32s = x.dtype() == DType::F32 && weight.dtype() == DType::F32;
+    let [batch, c_in, h, w] = x.layout().shape().dims::<4>();
+    let c_out = weight.layout().shape().dims::<4>()[0];
+    let s = Conv3x3 {
+        batch,
+        c_in,
+        c_out,
+        h,
+        w,
+        d,
+    };
+    (f32s && im2col_sized(h, w)).then_some(s)
+}
+
+/// The weight `[C_out, C_in, 3, 3]` as the `[C_out, 9 C_in]` matrix it is in memory.
+fn weight_matrix(weight: FloatTensor<Flex>) -> Tensor<2> {
+    let [c_out, c_in, _, _] = weight.layout().shape().dims::<4>();
+    wrap::<4>(weight).reshape([c_out, 9 * c_in])
+}
+
 impl TapConvBackend for Flex {
     fn tap_conv3x3(
         x: FloatTensor<Self>,
         weight: FloatTensor<Self>,
         dilation: usize,
     ) -> FloatTensor<Self> {
+        if let Some(s) = im2col_case(&x, &weight, dilation) {
+            let x = values(&x);
+            return unwrap(conv_im2col::forward(&s, slice(&x), weight_matrix(weight)));
+        }
         unwrap(forward(wrap(x), wrap(weight), dilation))
     }
 }
@@ -159,6 +214,19 @@ impl Backward<Flex, 2> for TapConvBackward {
         let [node_x, node_weight] = ops.parents;
         let grad: Tensor<4> = wrap(grads.consume::<Flex>(&ops.node));
         let (x, weight, dilation) = ops.state;
+        if let Some(s) = im2col_case(&x, &weight, dilation) {
+            if let Some(node) = node_x {
+                let dx = conv_im2col::input_grad(&s, grad.clone(), weight_matrix(weight));
+                grads.register::<Flex>(node.id, unwrap(dx));
+            }
+            if let Some(node) = node_weight {
+                let x = values(&x);
+                let dw = conv_im2col::weight_grad(&s, slice(&x), grad);
+                let dw = dw.reshape([s.c_out, s.c_in, 3, 3]);
+                grads.register::<Flex>(node.id, unwrap(dw));
+            }
+            return;
+        }
         if let Some(node) = node_x {
             let dx = input_grad(grad.clone(), wrap(weight), dilation);
             grads.register::<Flex>(node.id, unwrap(dx));
@@ -214,10 +282,11 @@ mod tests {
         a.abs().max().into_scalar()
     }
 
-    /// Forward and all three gradients against burn's autodiff convolution, for channel counts
-    /// on both sides of the tap rule (forward and input gradient each), dilations 1, 2 and 4, a
-    /// batch of two, and a map narrower than the dilated kernel. Dilation 1 goes through
-    /// [`conv2d`], the others through [`tap_conv`] itself (`conv2d` leaves them to burn).
+    /// Forward and all three gradients against burn's autodiff convolution, for maps on both
+    /// sides of the im2col rule and, above it, channel counts on both sides of the tap rule
+    /// (forward and input gradient each), dilations 1, 2 and 4, batches of two, and a map
+    /// narrower than the dilated kernel. Dilation 1 goes through [`conv2d`], the others through
+    /// [`tap_conv`] itself (`conv2d` leaves those on maps above the im2col rule to burn).
     #[test]
     fn gradients_match_burn_convolution() {
         let device = Device::flex().autodiff();
@@ -227,6 +296,10 @@ mod tests {
             (32, 16, 2, false, [2, 5, 6]),
             (256, 8, 4, true, [1, 3, 9]),
             (16, 40, 1, true, [2, 4, 4]),
+            // Maps above IM2COL_MAX_PIXELS: the tap products.
+            (8, 8, 1, true, [1, 24, 24]),
+            (32, 16, 2, false, [2, 20, 30]),
+            (300, 16, 1, false, [1, 20, 30]),
         ] {
             let conv: Conv2d = Conv2dConfig::new([c_in, c_out], [3, 3])
                 .with_dilation([d, d])

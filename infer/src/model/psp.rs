@@ -83,13 +83,13 @@ impl PspModule {
             .iter()
             .zip(&self.stages)
             .map(|(&size, conv)| {
-                let pooled = conv.forward(adaptive_avg_pool2d(feats.clone(), [size, size]));
+                let pooled = conv2d(conv, adaptive_avg_pool2d(feats.clone(), [size, size]));
                 // PyTorch's F.upsample default, align_corners = false.
                 resize_bilinear(pooled, [h, w], false)
             })
             .collect();
         priors.push(feats);
-        relu(self.bottleneck.forward(Tensor::cat(priors, 1)))
+        relu(conv2d(&self.bottleneck, Tensor::cat(priors, 1)))
     }
 }
 
@@ -143,7 +143,7 @@ impl PspNet {
         let p = self.up_1.forward(dropout2d(p, 0.3));
         let p = self.up_2.forward(dropout2d(p, 0.15));
         let p = self.up_3.forward(dropout2d(p, 0.15));
-        log_softmax(self.final_conv.forward(p), 1)
+        log_softmax(conv2d(&self.final_conv, p), 1)
     }
 
     /// The network with its 3x3 convolutions' weights stored for the inference path

@@ -57,7 +57,7 @@ impl BasicBlock {
     pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
         let out = conv2d(&self.conv2, relu(conv2d(&self.conv1, x.clone())));
         let residual = match &self.downsample {
-            Some(down) => down.forward(x),
+            Some(down) => conv2d(down, x),
             None => x,
         };
         relu(out + residual)

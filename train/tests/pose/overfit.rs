@@ -40,7 +40,10 @@ fn one_sample_overfits_below_5_mm() {
     let estimator = PoseNetConfig::cpu(100, 1);
     let refiner = estimator.matching_refiner();
     let config = PoseTrainingConfig::new("test".into(), estimator, refiner, options)
-        .with_learning_rate(1e-3)
+        // At 1e-3 the distance bounced between 10 and 80 mm (batch one, dropout on), and
+        // whether it was below 5 mm at step 500 changed with the convolutions' order of
+        // summation. At 3e-4 it falls steadily: seeds 1 to 4 get there in 250 to 400 steps.
+        .with_learning_rate(3e-4)
         .with_train_refiner(false)
         .with_accumulation(1)
         .with_seed(1);
@@ -49,7 +52,7 @@ fn one_sample_overfits_below_5_mm() {
     let mut after = before;
     let mut steps = 0;
     // DenseFusion's schedule decides the decay (lr x 0.3 below 16 mm), as in a real run.
-    while steps < 500 && after >= 0.005 {
+    while steps < 800 && after >= 0.005 {
         for _ in 0..50 {
             trainer.train_sample(&s);
         }

@@ -1,4 +1,5 @@
-//! 3x3 convolutions with many input channels as nine matrix products, for inference.
+//! The networks' convolutions: 3x3 ones with many input channels as nine matrix products for
+//! inference, 1x1 ones as one matrix product, and the routing of training's convolutions.
 //!
 //! burn-flex convolves by im2col over tiles of 512 output pixels, so a 15x20 feature map of
 //! DenseFusion's encoder runs as one tile on one thread, and the im2col copy is nine times the
@@ -21,8 +22,8 @@
 //! Under autodiff on flex, `conv_grad` takes the same-size 3x3 convolutions, with its own
 //! backward (im2col products on small maps, tap products on larger ones); other backends keep
 //! burn's convolution and its backward. Both compute the same sums in a different order
-//! (agreement to about 1e-6, tested). 1x1 convolutions at stride 1 are one matrix product per
-//! sample on every backend ([`matmul_1x1`]).
+//! (agreement to about 1e-6, tested). 1x1 convolutions at stride 1, without padding and in one
+//! group, are one matrix product per sample on every backend ([`matmul_1x1`]).
 
 use burn::nn::PaddingConfig2d;
 use burn::nn::conv::Conv2d;
@@ -210,6 +211,27 @@ pub fn tap_major(mut conv: Conv2d) -> Conv2d {
     conv
 }
 
+/// For tests of the convolution paths: the output of `forward(x)` and the gradients of
+/// `sum(forward(x) * r)` with respect to `x`, `conv`'s weight and its bias (if any).
+#[cfg(test)]
+pub(crate) fn gradients(
+    conv: &Conv2d,
+    x: &Tensor<4>,
+    r: &Tensor<4>,
+    forward: impl Fn(Tensor<4>) -> Tensor<4>,
+) -> (Tensor<4>, Tensor<4>, Tensor<4>, Option<Tensor<1>>) {
+    let x = x.clone().detach().require_grad();
+    let out = forward(x.clone());
+    let grads = (out.clone() * r.clone()).sum().backward();
+    let gx = x.grad(&grads).expect("input grad");
+    let gw = conv.weight.grad(&grads).expect("weight grad");
+    let gb = conv
+        .bias
+        .as_ref()
+        .map(|p| p.grad(&grads).expect("bias grad"));
+    (out.inner(), gx, gw, gb)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -272,22 +294,14 @@ mod tests {
         let x = Tensor::<4>::random([2, 12, 5, 6], Distribution::Normal(0.0, 1.0), &device);
         let r = Tensor::<4>::random([2, 7, 5, 6], Distribution::Normal(0.0, 1.0), &device);
         let run = |matmul: bool| {
-            let x = x.clone().detach().require_grad();
-            let out = if matmul {
-                conv2d(&conv, x.clone())
-            } else {
-                conv.forward(x.clone())
-            };
-            let grads = (out.clone() * r.clone()).sum().backward();
-            let gx = x.grad(&grads).expect("input grad");
-            let gw = conv.weight.grad(&grads).expect("weight grad");
-            let gb = conv
-                .bias
-                .as_ref()
-                .expect("bias")
-                .grad(&grads)
-                .expect("bias grad");
-            (out.inner(), gx, gw, gb.reshape([1, 7, 1, 1]))
+            let (y, gx, gw, gb) = gradients(&conv, &x, &r, |x| {
+                if matmul {
+                    conv2d(&conv, x)
+                } else {
+                    conv.forward(x)
+                }
+            });
+            (y, gx, gw, gb.expect("bias grad").reshape([1, 7, 1, 1]))
         };
         let (a, b) = (run(true), run(false));
         let pairs = [("output", a.0, b.0), ("input gradient", a.1, b.1)];

@@ -60,8 +60,9 @@ pub fn on_autodiff_flex(x: &Tensor<4>) -> bool {
     }
 }
 
-/// `conv2d(x, weight)` at stride 1, padding = dilation = `dilation`, with the tap-product
-/// backward. `x` must be on flex under autodiff ([`on_autodiff_flex`]).
+/// `conv2d(x, weight)` at stride 1, padding = dilation = `dilation`, with this module's
+/// backward: im2col kernels on maps up to [`IM2COL_MAX_PIXELS`], tap products on larger ones.
+/// `x` must be on flex under autodiff ([`on_autodiff_flex`]).
 pub fn tap_conv(x: Tensor<4>, weight: Tensor<4>, dilation: usize) -> Tensor<4> {
     Tensor::from_dispatch(<Dispatch as TapConvBackend>::tap_conv3x3(
         x.into_dispatch(),
@@ -271,8 +272,8 @@ mod tests {
     use burn::prelude::*;
     use burn::tensor::Distribution;
 
-    use super::{on_autodiff_flex, tap_conv};
-    use crate::model::conv::conv2d;
+    use super::{im2col_sized, on_autodiff_flex, tap_conv};
+    use crate::model::conv::{conv2d, gradients};
 
     fn max_diff<const D: usize>(a: Tensor<D>, b: Tensor<D>) -> f32 {
         (a - b).abs().max().into_scalar()
@@ -283,53 +284,57 @@ mod tests {
     }
 
     /// Forward and all three gradients against burn's autodiff convolution, for maps on both
-    /// sides of the im2col rule and, above it, channel counts on both sides of the tap rule
-    /// (forward and input gradient each), dilations 1, 2 and 4, batches of two, and a map
-    /// narrower than the dilated kernel. Dilation 1 goes through [`conv2d`], the others through
-    /// [`tap_conv`] itself (`conv2d` leaves those on maps above the im2col rule to burn).
+    /// sides of the im2col rule (512 and 513 pixels among them) and, above it, channel counts
+    /// on both sides of the tap rule (forward and input gradient each), dilations 1, 2 and 4,
+    /// batches of two, maps narrower than the dilated kernel, and inputs that are transposed
+    /// views. Each case goes through [`conv2d`] where it routes to the extension (every
+    /// undilated map, and dilated ones up to the im2col rule), else through [`tap_conv`] itself.
     #[test]
     fn gradients_match_burn_convolution() {
         let device = Device::flex().autodiff();
         let _rng = crate::device_rng::seeded(&device, 7);
-        for (c_in, c_out, d, bias, [b, h, w]) in [
-            (8, 8, 1, true, [1, 6, 7]),
-            (32, 16, 2, false, [2, 5, 6]),
-            (256, 8, 4, true, [1, 3, 9]),
-            (16, 40, 1, true, [2, 4, 4]),
-            // Maps above IM2COL_MAX_PIXELS: the tap products.
-            (8, 8, 1, true, [1, 24, 24]),
-            (32, 16, 2, false, [2, 20, 30]),
-            (300, 16, 1, false, [1, 20, 30]),
-        ] {
+        // (c_in, c_out, dilation, bias, [batch, h, w], im2col kernels)
+        let cases = [
+            (8, 8, 1, true, [1, 6, 7], true),
+            (32, 16, 2, false, [2, 5, 6], true),
+            (256, 8, 4, true, [1, 3, 9], true),
+            (8, 8, 4, false, [1, 5, 3], true),
+            (16, 40, 1, true, [2, 4, 4], true),
+            (8, 8, 1, true, [1, 16, 32], true),
+            (8, 8, 1, true, [1, 19, 27], false),
+            (8, 8, 1, true, [1, 24, 24], false),
+            (32, 16, 2, false, [2, 20, 30], false),
+            (300, 16, 1, false, [1, 20, 30], false),
+        ];
+        for (i, (c_in, c_out, d, bias, [b, h, w], small)) in cases.into_iter().enumerate() {
+            assert_eq!(im2col_sized(h, w), small, "{h}x{w}");
             let conv: Conv2d = Conv2dConfig::new([c_in, c_out], [3, 3])
                 .with_dilation([d, d])
                 .with_padding(PaddingConfig2d::Explicit(d, d, d, d))
                 .with_bias(bias)
                 .init(&device);
-            let x = Tensor::<4>::random([b, c_in, h, w], Distribution::Normal(0.0, 1.0), &device);
-            let r = Tensor::<4>::random([b, c_out, h, w], Distribution::Normal(0.0, 1.0), &device);
+            let normal = Distribution::Normal(0.0, 1.0);
+            let x = if i % 2 == 1 {
+                Tensor::<4>::random([b, c_in, w, h], normal, &device).swap_dims(2, 3)
+            } else {
+                Tensor::<4>::random([b, c_in, h, w], normal, &device)
+            };
+            let r = Tensor::<4>::random([b, c_out, h, w], normal, &device);
             assert!(on_autodiff_flex(&x));
-            let run = |tapped: bool| {
-                let x = x.clone().detach().require_grad();
-                let out = match (tapped, d) {
-                    (false, _) => conv.forward(x.clone()),
-                    (true, 1) => conv2d(&conv, x.clone()),
-                    (true, _) => {
-                        let out = tap_conv(x.clone(), conv.weight.val(), d);
+            let run = |ours: bool| {
+                gradients(&conv, &x, &r, |x| {
+                    if !ours {
+                        conv.forward(x)
+                    } else if d == 1 || small {
+                        conv2d(&conv, x)
+                    } else {
+                        let out = tap_conv(x, conv.weight.val(), d);
                         match &conv.bias {
                             Some(b) => out + b.val().reshape([1, -1, 1, 1]),
                             None => out,
                         }
                     }
-                };
-                let grads = (out.clone() * r.clone()).sum().backward();
-                let gx = x.grad(&grads).expect("input grad");
-                let gw = conv.weight.grad(&grads).expect("weight grad");
-                let gb = conv
-                    .bias
-                    .as_ref()
-                    .map(|p| p.grad(&grads).expect("bias grad"));
-                (out.inner(), gx, gw, gb)
+                })
             };
             let (y0, gx0, gw0, gb0) = run(false);
             let (y1, gx1, gw1, gb1) = run(true);

@@ -10,8 +10,7 @@
 //! fastest. With `P = H W` pixels and `K = 9 C_in`:
 //!
 //! - forward: `Y = W . cols(X)`, `[C_out, K] x [K, P]`;
-//! - weight gradient: `dW = sum_b dY . cols(X)^T`, `[C_out, P] x [P, K]`, summed over the batch
-//!   inside the product;
+//! - weight gradient: `dW = sum_b dY . cols(X)^T`, `[C_out, P] x [P, K]` per sample;
 //! - input gradient: `dX = col2im(W^T . dY)`, `[K, C_out] x [C_out, P]`, then each column
 //!   added back at the pixel it was read from.
 //!
@@ -56,53 +55,59 @@ impl Conv3x3 {
         let x1 = (w - dx).clamp(x0, w);
         (x0 as usize, x1 as usize)
     }
+
+    /// The stretches of tap `k`'s im2col row (`H W` long) that read from inside the map, one
+    /// per output row at most; the rest of the row is padding.
+    fn runs(&self, k: usize) -> impl Iterator<Item = Run> + '_ {
+        let (dy, dx) = self.offsets(k);
+        let (x0, x1) = self.valid_columns(dx);
+        (0..self.h).filter_map(move |y| {
+            let sy = y as isize + dy;
+            (sy >= 0 && sy < self.h as isize && x0 < x1).then(|| Run {
+                out: y * self.w + x0,
+                src: sy as usize * self.w + (x0 as isize + dx) as usize,
+                len: x1 - x0,
+            })
+        })
+    }
+}
+
+/// Row entries `out..out + len` of an im2col row hold input pixels `src..src + len` of their
+/// channel's `[H W]` plane.
+struct Run {
+    out: usize,
+    src: usize,
+    len: usize,
 }
 
 /// `cols` `[9 C_in, H W]` of one sample `x` `[C_in, H, W]`: row `9 c + k` holds channel `c`
 /// read at tap `k`'s offset, zero outside the map.
 fn im2col(s: &Conv3x3, x: &[f32], cols: &mut [f32]) {
-    let (p, w) = (s.pixels(), s.w);
+    let p = s.pixels();
     cols.par_chunks_mut(9 * p)
         .zip(x.par_chunks(p))
         .for_each(|(rows, plane)| {
             for (k, row) in rows.chunks_mut(p).enumerate() {
-                let (dy, dx) = s.offsets(k);
-                let (x0, x1) = s.valid_columns(dx);
-                for (y, out) in row.chunks_mut(w).enumerate() {
-                    let sy = y as isize + dy;
-                    if sy < 0 || sy >= s.h as isize || x0 == x1 {
-                        out.fill(0.0);
-                        continue;
-                    }
-                    let src = sy as usize * w;
-                    let (s0, s1) = ((x0 as isize + dx) as usize, (x1 as isize + dx) as usize);
-                    out[..x0].fill(0.0);
-                    out[x0..x1].copy_from_slice(&plane[src + s0..src + s1]);
-                    out[x1..].fill(0.0);
+                row.fill(0.0);
+                for r in s.runs(k) {
+                    row[r.out..r.out + r.len].copy_from_slice(&plane[r.src..r.src + r.len]);
                 }
             }
         });
 }
 
-/// The adjoint of [`im2col`]: `dx` `[C_in, H, W]` = every column of `cols` added back at the
+/// The adjoint of [`im2col`]: `dx` `[C_in, H, W]` = every entry of `cols` added back at the
 /// pixel it was read from.
 fn col2im(s: &Conv3x3, cols: &[f32], dx: &mut [f32]) {
-    let (p, w) = (s.pixels(), s.w);
+    let p = s.pixels();
     dx.par_chunks_mut(p)
         .zip(cols.par_chunks(9 * p))
         .for_each(|(plane, rows)| {
             plane.fill(0.0);
             for (k, row) in rows.chunks(p).enumerate() {
-                let (dy, dx) = s.offsets(k);
-                let (x0, x1) = s.valid_columns(dx);
-                for (y, src) in row.chunks(w).enumerate() {
-                    let sy = y as isize + dy;
-                    if sy < 0 || sy >= s.h as isize || x0 == x1 {
-                        continue;
-                    }
-                    let dst = sy as usize * w;
-                    let (d0, d1) = ((x0 as isize + dx) as usize, (x1 as isize + dx) as usize);
-                    for (o, v) in plane[dst + d0..dst + d1].iter_mut().zip(&src[x0..x1]) {
+                for r in s.runs(k) {
+                    let src = &row[r.out..r.out + r.len];
+                    for (o, v) in plane[r.src..r.src + r.len].iter_mut().zip(src) {
                         *o += v;
                     }
                 }

@@ -141,8 +141,8 @@ impl PoseTrainingConfig {
                     .with_learning_rate(3e-4)
                     .with_centroid_loss_weight(1.0)
                     .with_accumulation(2)
-                    .with_epochs(12)
-                    .with_decay_after_epoch(Some(10))
+                    .with_epochs(14)
+                    .with_decay_after_epoch(Some(12))
                     .with_max_samples_per_epoch(Some(2000))
                     .with_train_refiner(false)
                     .with_max_val_samples(Some(200)),

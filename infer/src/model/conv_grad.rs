@@ -215,25 +215,24 @@ impl Backward<Flex, 2> for TapConvBackward {
         let [node_x, node_weight] = ops.parents;
         let grad: Tensor<4> = wrap(grads.consume::<Flex>(&ops.node));
         let (x, weight, dilation) = ops.state;
-        if let Some(s) = im2col_case(&x, &weight, dilation) {
-            if let Some(node) = node_x {
-                let dx = conv_im2col::input_grad(&s, grad.clone(), weight_matrix(weight));
-                grads.register::<Flex>(node.id, unwrap(dx));
-            }
-            if let Some(node) = node_weight {
-                let x = values(&x);
-                let dw = conv_im2col::weight_grad(&s, slice(&x), grad);
-                let dw = dw.reshape([s.c_out, s.c_in, 3, 3]);
-                grads.register::<Flex>(node.id, unwrap(dw));
-            }
-            return;
-        }
+        // The same choice of kernels as the forward made for these tensors.
+        let im2col = im2col_case(&x, &weight, dilation);
         if let Some(node) = node_x {
-            let dx = input_grad(grad.clone(), wrap(weight), dilation);
+            let dx = match &im2col {
+                Some(s) => conv_im2col::input_grad(s, grad.clone(), weight_matrix(weight)),
+                None => input_grad(grad.clone(), wrap(weight), dilation),
+            };
             grads.register::<Flex>(node.id, unwrap(dx));
         }
         if let Some(node) = node_weight {
-            let dw = weight_grad(wrap(x), grad, dilation);
+            let dw = match &im2col {
+                Some(s) => {
+                    let x = values(&x);
+                    let dw = conv_im2col::weight_grad(s, slice(&x), grad);
+                    dw.reshape([s.c_out, s.c_in, 3, 3])
+                }
+                None => weight_grad(wrap(x), grad, dilation),
+            };
             grads.register::<Flex>(node.id, unwrap(dw));
         }
     }

@@ -123,6 +123,11 @@ fn check(s: &Conv3x3, name: &str, data: &[f32], len: usize) {
     );
 }
 
+fn check_output_grad(s: &Conv3x3, grad: &Tensor<4>) {
+    let want = [s.batch, s.c_out, s.h, s.w];
+    assert_eq!(grad.dims(), want, "conv3x3 {s:?}: output gradient shape");
+}
+
 fn matrix(values: Vec<f32>, shape: [usize; 2], device: &Device) -> Tensor<2> {
     Tensor::from_data(TensorData::new(values, shape), device)
 }
@@ -158,11 +163,7 @@ pub fn forward(s: &Conv3x3, x: &[f32], weight: Tensor<2>) -> Tensor<4> {
 /// The gradient of the input, `[B, C_in, H, W]`, from the output's `grad` `[B, C_out, H, W]`.
 pub fn input_grad(s: &Conv3x3, grad: Tensor<4>, weight: Tensor<2>) -> Tensor<4> {
     let (p, k) = (s.pixels(), s.rows());
-    assert_eq!(
-        grad.dims(),
-        [s.batch, s.c_out, s.h, s.w],
-        "conv3x3 {s:?}: output gradient"
-    );
+    check_output_grad(s, &grad);
     assert_eq!(weight.dims(), [s.c_out, k], "conv3x3 {s:?}: weight shape");
     let device = weight.device();
     let transposed = weight.transpose();
@@ -180,11 +181,7 @@ pub fn input_grad(s: &Conv3x3, grad: Tensor<4>, weight: Tensor<2>) -> Tensor<4> 
 pub fn weight_grad(s: &Conv3x3, x: &[f32], grad: Tensor<4>) -> Tensor<2> {
     let (p, k) = (s.pixels(), s.rows());
     check(s, "input", x, s.batch * s.c_in * p);
-    assert_eq!(
-        grad.dims(),
-        [s.batch, s.c_out, s.h, s.w],
-        "conv3x3 {s:?}: output gradient"
-    );
+    check_output_grad(s, &grad);
     let device = grad.device();
     let grad = grad.reshape([s.batch, s.c_out, p]);
     let parts = x.chunks(s.c_in * p).enumerate().map(|(b, x)| {

@@ -97,3 +97,55 @@ pub fn shading_normal(
     let n = model_to_world.transform_vector3(n).normalize_or_zero();
     if n.dot(ray_dir) > 0.0 { -n } else { n }
 }
+
+/// Where a ray met a surface, as every shader needs it.
+#[derive(Debug, Clone, Copy)]
+pub struct SurfaceGeometry {
+    /// The hit point on the surface.
+    pub position: Vec3,
+    /// Origin for secondary rays: `position` moved off the surface along `geometric`.
+    pub origin: Vec3,
+    /// Unit geometric normal facing the ray origin.
+    pub geometric: Vec3,
+    /// Unit interpolated normal facing the ray origin (the geometric one where the mesh has
+    /// no normals).
+    pub shading: Vec3,
+}
+
+/// The surface that `hit` (the closest hit of `ray`) found on `instance`, or `None` when the
+/// hit names a triangle the mesh does not have.
+pub fn surface_at(
+    instance: &crate::scene::ShadingInstance,
+    ray: &obvhs::ray::Ray,
+    hit: &Hit,
+) -> Option<SurfaceGeometry> {
+    let mesh = instance.mesh;
+    let tri = mesh.triangles.get(hit.triangle as usize)?;
+    let [p0, p1, p2] = tri.map(|i| mesh.positions[i as usize]);
+    let dir = Vec3::from(ray.direction);
+    let mut ng = instance
+        .model_to_world
+        .transform_vector3((p1 - p0).cross(p2 - p0))
+        .normalize_or_zero();
+    if ng.dot(dir) > 0.0 {
+        ng = -ng;
+    }
+    let mut ns = if mesh.normals.len() == mesh.positions.len() {
+        shading_normal(mesh, hit, &instance.model_to_world, dir)
+    } else {
+        ng
+    };
+    if ns == Vec3::ZERO {
+        ns = ng;
+    }
+    let p = Vec3::from(ray.origin) + dir * hit.t;
+    // Secondary rays start off the surface by more than the hit's rounding error, which grows
+    // with the coordinates and the ray length (f32 has 24 bits).
+    let eps = 0.01 + 2.0e-5 * (p.abs().max_element() + hit.t * dir.length());
+    Some(SurfaceGeometry {
+        position: p,
+        origin: p + ng * eps,
+        geometric: ng,
+        shading: ns,
+    })
+}

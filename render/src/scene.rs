@@ -17,6 +17,9 @@ pub struct Material {
     pub roughness: f32,
     /// Linear RGB multiplier on the albedo (colour jitter); 1 = unchanged.
     pub tint: Vec3,
+    /// 0 = dielectric, 1 = metal (the path tracer's glTF metallic; the direct shader ignores
+    /// it).
+    pub metallic: f32,
 }
 
 impl Default for Material {
@@ -25,6 +28,7 @@ impl Default for Material {
             specular: 0.2,
             roughness: 0.5,
             tint: Vec3::ONE,
+            metallic: 0.0,
         }
     }
 }

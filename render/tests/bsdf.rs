@@ -116,6 +116,7 @@ fn sampled_directions_follow_the_reported_density() {
             base_colour: Vec3::new(0.8, 0.5, 0.3),
             metallic,
             roughness,
+            specular: 0.5,
         };
         for theta in [0.1f32, 0.8, 1.3] {
             let wo = dir(theta);
@@ -147,6 +148,7 @@ fn a_white_conductor_is_a_furnace() {
             base_colour: Vec3::ONE,
             metallic: 1.0,
             roughness,
+            specular: 0.5,
         };
         let ggx = m.ggx();
         for theta in [0.0f32, 0.5, 1.0, 1.3] {
@@ -210,6 +212,7 @@ fn the_gltf_model_is_reciprocal_and_conserves_energy_but_at_grazing_views() {
             base_colour: Vec3::ONE,
             metallic,
             roughness,
+            specular: 0.5,
         };
         for [a, b, c] in kronecker::<3>(2000) {
             let wo = Vec3::new(a - 0.5, b - 0.5, c + 0.05).normalize();
@@ -223,7 +226,7 @@ fn the_gltf_model_is_reciprocal_and_conserves_energy_but_at_grazing_views() {
             let ggx = m.ggx();
             let diffuse = over_hemisphere(300, |wi| {
                 let h = (wo + wi).normalize();
-                let f = pam_render::pbr::microfacet::fresnel_schlick(m.f0(), wo.dot(h));
+                let f = m.fresnel(wo.dot(h));
                 (((Vec3::ONE - f) * (1.0 - metallic) / PI).x * wi.z) as f64
             });
             let specular = over_ndf(ggx.alpha(), 800, |h| {
@@ -231,7 +234,7 @@ fn the_gltf_model_is_reciprocal_and_conserves_energy_but_at_grazing_views() {
                 if wi.z <= 0.0 || wo.dot(h) <= 0.0 {
                     return 0.0;
                 }
-                let f = pam_render::pbr::microfacet::fresnel_schlick(m.f0(), wo.dot(h)).x;
+                let f = m.fresnel(wo.dot(h)).x;
                 (f * ggx.g2(wo, wi) * wo.dot(h) / (wo.z * h.z)) as f64
             });
             let total = diffuse + specular;

@@ -8,7 +8,7 @@ use glam::{DVec3, Vec3};
 use pam_render::pbr::emitters::Emitter;
 
 mod common;
-use common::kronecker;
+use common::{kronecker, polygon_irradiance};
 
 /// Irradiance at `at` (surface normal `n`) by sampling the emitter, with the reported
 /// densities checked against `pdf` on the way.
@@ -28,22 +28,6 @@ fn sampled_irradiance(e: &Emitter, at: Vec3, n: Vec3, count: usize) -> f64 {
         sum += f64::from(s.radiance.x) * cos / f64::from(s.pdf);
     }
     sum / count as f64
-}
-
-/// Lambert's formula for the irradiance from a uniform polygon of radiance `l`, wholly above
-/// the tangent plane of the point `at` with normal `n`.
-fn polygon_irradiance(l: f64, at: DVec3, n: DVec3, vertices: &[DVec3]) -> f64 {
-    let k = vertices.len();
-    let mut sum = 0.0;
-    for i in 0..k {
-        let (a, b) = (
-            (vertices[i] - at).normalize(),
-            (vertices[(i + 1) % k] - at).normalize(),
-        );
-        let angle = a.dot(b).clamp(-1.0, 1.0).acos();
-        sum += angle * n.dot(a.cross(b).normalize());
-    }
-    0.5 * l * sum.abs()
 }
 
 #[test]

@@ -19,6 +19,7 @@ const MATTE: Material = Material {
     specular: 0.0,
     roughness: 0.5,
     tint: Vec3::ONE,
+    metallic: 0.0,
 };
 
 /// A white box centred at the origin with half-extents `h` (mm).
@@ -406,6 +407,7 @@ fn a_specular_lobe_adds_a_highlight_around_the_mirror_direction() {
         specular: 0.5,
         roughness: 0.4,
         tint: Vec3::ONE,
+        metallic: 0.0,
     };
     let mut scene = white_plane();
     let view = overhead_view(1000.0, 1.0);

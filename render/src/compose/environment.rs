@@ -73,6 +73,7 @@ fn surface_material(rng: &mut ChaCha8Rng) -> Material {
         specular: rng.random_range(0.0..0.3),
         roughness: rng.random_range(0.4..1.0),
         tint: Vec3::ONE,
+        metallic: 0.0,
     }
 }
 

@@ -26,5 +26,6 @@ pub fn sample(m: &Materials, rng: &mut ChaCha8Rng) -> Material {
         specular,
         roughness,
         tint: channels * brightness,
+        metallic: 0.0,
     }
 }

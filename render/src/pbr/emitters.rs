@@ -157,3 +157,51 @@ impl Emitter {
         d2 / (self.area() * cos_light)
     }
 }
+
+impl Emitter {
+    /// Whether the emitter sends light along unit `direction` (towards where it points).
+    pub fn emits_along(&self, direction: Vec3) -> bool {
+        direction.dot(self.normal()) > 0.0
+    }
+
+    /// The ray parameter at which `origin + t direction` crosses the emitter's surface (either
+    /// side), if it does at `t > 0`; `None` for point lights, which no ray hits.
+    pub fn intersect(&self, origin: Vec3, direction: Vec3) -> Option<f32> {
+        let (anchor, n) = match *self {
+            Emitter::Point { .. } => return None,
+            Emitter::Quad { corner, .. } => (corner, self.normal()),
+            Emitter::Disc { centre, normal, .. } => (centre, normal),
+        };
+        let denom = n.dot(direction);
+        if denom == 0.0 || !denom.is_finite() {
+            return None;
+        }
+        let t = n.dot(anchor - origin) / denom;
+        if !(t > 0.0 && t.is_finite()) {
+            return None;
+        }
+        let q = origin + t * direction - anchor;
+        let inside = match *self {
+            Emitter::Quad { edge_u, edge_v, .. } => {
+                // Coordinates along the (possibly skewed) edges.
+                let (bu, bv) = (edge_v.cross(n), n.cross(edge_u));
+                let s = q.dot(bu) / edge_u.dot(bu);
+                let r = q.dot(bv) / edge_v.dot(bv);
+                (0.0..=1.0).contains(&s) && (0.0..=1.0).contains(&r)
+            }
+            Emitter::Disc { radius, .. } => q.length_squared() <= radius * radius,
+            Emitter::Point { .. } => false,
+        };
+        inside.then_some(t)
+    }
+
+    /// The radiance the emitter sends along unit `direction` from a point the ray hit (0 from
+    /// its back and for point lights).
+    pub fn radiance_along(&self, direction: Vec3) -> Vec3 {
+        if self.emits_along(direction) {
+            self.radiance()
+        } else {
+            Vec3::ZERO
+        }
+    }
+}

@@ -112,10 +112,10 @@ impl Ggx {
 }
 
 /// Schlick's approximation of Fresnel reflectance at `cos_theta` for normal-incidence
-/// reflectance `f0` (per channel).
-pub fn fresnel_schlick(f0: Vec3, cos_theta: f32) -> Vec3 {
+/// reflectance `f0` and grazing reflectance `f90` (per channel; 1 in Schlick's original).
+pub fn fresnel_schlick(f0: Vec3, f90: Vec3, cos_theta: f32) -> Vec3 {
     let m = (1.0 - cos_theta.clamp(0.0, 1.0)).powi(5);
-    f0 + (Vec3::ONE - f0) * m
+    f0 + (f90 - f0) * m
 }
 
 /// The mirror image of `w` about the normal `h`.

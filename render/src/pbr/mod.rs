@@ -3,7 +3,8 @@
 //! ([`microfacet`]), each with importance sampling and the densities that multiple importance
 //! sampling needs, environment lights with importance sampling ([`environment`]), point and
 //! area emitters for next-event estimation ([`emitters`]), and the per-pixel low-discrepancy
-//! samples ([`sobol`]).
+//! samples ([`sobol`]); and the integrator that puts them together ([`path`]) over the
+//! lights of a view ([`light_set`]).
 //!
 //! Directions live in the local shading frame: the surface normal is +z, `wo` points towards
 //! the viewer and `wi` towards the light, both unit length and in the upper hemisphere where a
@@ -12,6 +13,8 @@
 
 pub mod emitters;
 pub mod environment;
+pub mod light_set;
 pub mod microfacet;
+pub mod path;
 pub mod principled;
 pub mod sobol;

@@ -1,6 +1,8 @@
 //! The glTF 2.0 metallic-roughness surface (the specification's appendix B): a Lambert
 //! diffuse lobe and a GGX specular lobe with height-correlated Smith masking and Schlick's
-//! Fresnel, `F0 = mix(0.04, base_colour, metallic)`, the diffuse weighted by `1 - F` and
+//! Fresnel, `F0 = mix(0.04, base_colour, metallic)` (0.04 generalised to `0.08 * specular`,
+//! Blender's and Mitsuba's specular level, and the grazing reflectance faded out below 2 %
+//! as [`MetallicRoughness::f90`] says), the diffuse weighted by `1 - F` and
 //! coloured `base_colour * (1 - metallic)`. Colours are linear RGB. As in the specification,
 //! `1 - F` is taken at each half vector rather than from what the specular lobe reflects for
 //! the view, so the model conserves energy up to about 40 degrees from the normal and gains
@@ -42,6 +44,9 @@ pub struct MetallicRoughness {
     pub metallic: f32,
     /// Perceptual roughness; the GGX width is its square.
     pub roughness: f32,
+    /// Dielectric specular level in `[0, 1]`, as Blender's and Mitsuba 3's principled BSDFs
+    /// define it: `F0 = 0.08 * specular`, so 0.5 is glTF's fixed [`DIELECTRIC_F0`].
+    pub specular: f32,
 }
 
 /// Rec. 709 luminance of a linear colour.
@@ -58,7 +63,22 @@ pub fn cosine_hemisphere(u: [f32; 2]) -> Vec3 {
 
 impl MetallicRoughness {
     pub fn f0(&self) -> Vec3 {
-        Vec3::splat(DIELECTRIC_F0).lerp(self.base_colour, self.metallic.clamp(0.0, 1.0))
+        let dielectric = 2.0 * DIELECTRIC_F0 * self.specular.clamp(0.0, 1.0);
+        Vec3::splat(dielectric).lerp(self.base_colour, self.metallic.clamp(0.0, 1.0))
+    }
+
+    /// Reflectance at grazing incidence: 1, except that reflectance at normal incidence below
+    /// 2 % fades it to 0 (Filament's and Unreal's rule, `clamp(50 * mean(F0), 0, 1)`: no real
+    /// dielectric is that dark, so it stands for a surface with no specular layer, and
+    /// `specular = 0` is then exactly Lambertian).
+    pub fn f90(&self) -> Vec3 {
+        let f0 = self.f0();
+        Vec3::splat((50.0 * (f0.x + f0.y + f0.z) / 3.0).clamp(0.0, 1.0))
+    }
+
+    /// Schlick's Fresnel reflectance at `cos_theta` between the view and the micronormal.
+    pub fn fresnel(&self, cos_theta: f32) -> Vec3 {
+        fresnel_schlick(self.f0(), self.f90(), cos_theta)
     }
 
     fn diffuse_colour(&self) -> Vec3 {
@@ -76,7 +96,7 @@ impl MetallicRoughness {
         }
         let h = (wo + wi).normalize();
         let ggx = self.ggx();
-        let f = fresnel_schlick(self.f0(), wo.dot(h));
+        let f = self.fresnel(wo.dot(h));
         let specular = f * (ggx.d(h) * ggx.g2(wo, wi) / (4.0 * wo.z * wi.z));
         let diffuse = (Vec3::ONE - f) * self.diffuse_colour() / PI;
         specular + diffuse
@@ -84,7 +104,7 @@ impl MetallicRoughness {
 
     /// The probability of sampling the specular lobe from `wo`.
     pub fn specular_probability(&self, wo: Vec3) -> f32 {
-        let s = luminance(fresnel_schlick(self.f0(), wo.z));
+        let s = luminance(self.fresnel(wo.z));
         let d = luminance(self.diffuse_colour()) * (1.0 - s);
         if s + d > 0.0 { s / (s + d) } else { 1.0 }
     }

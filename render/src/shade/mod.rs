@@ -24,7 +24,7 @@ use rayon::prelude::*;
 use scenes::{Error, Result};
 
 use crate::accel::{Hit, LANES, PACKET_COLS, PACKET_ROWS, RayPacket, SceneAccel};
-use crate::gbuffer::{GBuffer, shading_normal};
+use crate::gbuffer::{GBuffer, surface_at};
 use crate::scene::{ShadingInstance, View};
 use lights::{LightStrata, SurfacePoint};
 use material::Brdf;
@@ -325,36 +325,15 @@ fn shade_hit(
     let Some(inst) = ctx.instances.get(hit.instance as usize) else {
         return (ctx.background, false);
     };
-    let mesh = inst.mesh;
-    let Some(tri) = mesh.triangles.get(hit.triangle as usize) else {
+    let Some(surface) = surface_at(inst, ray, &hit) else {
         return (ctx.background, false);
     };
-    let [p0, p1, p2] = tri.map(|i| mesh.positions[i as usize]);
-    let dir = Vec3::from(ray.direction);
-    let mut ng = inst
-        .model_to_world
-        .transform_vector3((p1 - p0).cross(p2 - p0))
-        .normalize_or_zero();
-    if ng.dot(dir) > 0.0 {
-        ng = -ng;
-    }
-    let mut ns = if mesh.normals.len() == mesh.positions.len() {
-        shading_normal(mesh, &hit, &inst.model_to_world, dir)
-    } else {
-        ng
-    };
-    if ns == Vec3::ZERO {
-        ns = ng;
-    }
-    let p = Vec3::from(ray.origin) + dir * hit.t;
-    // Offset secondary rays along the geometric normal by more than the hit's rounding error,
-    // which grows with the coordinates and the ray length (f32 has 24 bits).
-    let eps = 0.01 + 2.0e-5 * (p.abs().max_element() + hit.t * dir.length());
+    let mesh = inst.mesh;
     let point = SurfacePoint {
-        origin: p + ng * eps,
-        geometric: ng,
-        shading: ns,
-        view: -dir.normalize_or_zero(),
+        origin: surface.origin,
+        geometric: surface.geometric,
+        shading: surface.shading,
+        view: -Vec3::from(ray.direction).normalize_or_zero(),
     };
     let albedo = material::albedo(
         mesh,

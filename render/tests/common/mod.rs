@@ -35,6 +35,31 @@ pub fn box_mesh(h: Vec3) -> Mesh {
     .unwrap()
 }
 
+/// The box of [`box_mesh`] with hard edges: each face has its own vertices, so shading
+/// normals equal the geometric ones.
+pub fn faceted_box_mesh(h: Vec3) -> Mesh {
+    let shared = box_mesh(h);
+    let mut positions = Vec::new();
+    let mut triangles = Vec::new();
+    for tri in &shared.triangles {
+        let base = positions.len() as u32;
+        positions.extend(tri.map(|i| shared.positions[i as usize]));
+        triangles.push([base, base + 1, base + 2]);
+    }
+    let normals = positions
+        .chunks(3)
+        .flat_map(|p| [(p[1] - p[0]).cross(p[2] - p[0]).normalize(); 3])
+        .collect();
+    Mesh {
+        positions,
+        normals,
+        triangles,
+        ..Default::default()
+    }
+    .finish(std::path::Path::new("faceted box"))
+    .unwrap()
+}
+
 /// A square plane in z = 0 of half-size `s` (mm).
 pub fn plane_mesh(s: f32) -> Mesh {
     Mesh {
@@ -100,4 +125,58 @@ pub fn kronecker<const D: usize>(n: usize) -> impl Iterator<Item = [f32; D]> {
     }
     let a: [f64; D] = std::array::from_fn(|k| 1.0 / g.powi(k as i32 + 1));
     (0..n).map(move |i| std::array::from_fn(|k| ((0.5 + a[k] * (i as f64 + 1.0)) % 1.0) as f32))
+}
+
+/// Lambert's formula for the irradiance from a uniform polygon of radiance `l`, wholly above
+/// the tangent plane of the point `at` with normal `n`.
+pub fn polygon_irradiance(l: f64, at: DVec3, n: DVec3, vertices: &[DVec3]) -> f64 {
+    let k = vertices.len();
+    let mut sum = 0.0;
+    for i in 0..k {
+        let (a, b) = (
+            (vertices[i] - at).normalize(),
+            (vertices[(i + 1) % k] - at).normalize(),
+        );
+        let angle = a.dot(b).clamp(-1.0, 1.0).acos();
+        sum += angle * n.dot(a.cross(b).normalize());
+    }
+    0.5 * l * sum.abs()
+}
+
+/// Meshes placed by model-to-world transforms with materials, ready to trace.
+pub struct PlacedScene {
+    pub meshes: Vec<Mesh>,
+    pub placed: Vec<(usize, glam::Affine3A, pam_render::scene::Material)>,
+}
+
+impl PlacedScene {
+    /// Builds the accelerator and the shading instances and hands them to `f`.
+    pub fn with_accel<R>(
+        &self,
+        f: impl FnOnce(&pam_render::accel::SceneAccel, &[pam_render::scene::ShadingInstance]) -> R,
+    ) -> R {
+        use pam_render::accel::{Blas, Instance, SceneAccel};
+        let blases: Vec<Blas> = self.meshes.iter().map(Blas::build).collect();
+        let instances = self
+            .placed
+            .iter()
+            .map(|&(blas, model_to_world, _)| Instance {
+                blas,
+                model_to_world,
+            })
+            .collect();
+        let accel = SceneAccel::build(blases.iter().collect(), instances);
+        let shading: Vec<pam_render::scene::ShadingInstance> = self
+            .placed
+            .iter()
+            .map(
+                |&(m, model_to_world, material)| pam_render::scene::ShadingInstance {
+                    mesh: &self.meshes[m],
+                    model_to_world,
+                    material,
+                },
+            )
+            .collect();
+        f(&accel, &shading)
+    }
 }

@@ -1,0 +1,311 @@
+//! Unidirectional path tracing: next-event estimation towards one light per vertex, BSDF
+//! sampling for the continuation, both combined by multiple importance sampling (the power
+//! heuristic), Russian roulette and a maximum path depth.
+//!
+//! The depth counts segments as Mitsuba 3's `path` integrator does: 1 renders only what the
+//! camera sees emitting (lights, environment), 2 adds direct light, each further step one more
+//! bounce. Russian roulette starts at segment `rr_depth` and keeps a path with probability
+//! `min(max(throughput), 0.95)`, as Mitsuba's does.
+//!
+//! Every pixel sample is one camera ray through a point drawn uniformly over the pixel (a box
+//! filter), and every number a path draws comes from the pixel's Owen-scrambled Sobol sequences
+//! ([`super::sobol`]) keyed by (seed, pixel), with a fixed dimension group per purpose and
+//! bounce, so the image is the same for any thread count, shard split or resume.
+//!
+//! Surfaces: the glTF metallic-roughness model ([`super::principled`]) with the base colour
+//! of the mesh (texture, vertex colour or flat colour, times the material's tint), two-sided
+//! like the direct shader's. Emitters are opaque one-sided surfaces, black from the back.
+
+use glam::{Vec3, Vec3A};
+use obvhs::ray::Ray;
+use rayon::prelude::*;
+use scenes::{Error, Result};
+
+use super::light_set::LightSet;
+use super::principled::MetallicRoughness;
+use super::sobol::PixelSampler;
+use crate::accel::SceneAccel;
+use crate::compose::rng::hash;
+use crate::gbuffer::{SurfaceGeometry, surface_at};
+use crate::scene::{ShadingInstance, View};
+use crate::shade::lights::orthonormal_basis;
+use crate::shade::material::albedo;
+
+/// The longest path [`PathSettings::max_depth`] may ask for.
+pub const MAX_DEPTH: u32 = 64;
+
+/// How the path tracer renders a view.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PathSettings {
+    /// Paths per pixel, >= 1.
+    pub samples_per_pixel: u32,
+    /// Segments per path (Mitsuba's `max_depth`), 1 to [`MAX_DEPTH`].
+    pub max_depth: u32,
+    /// The segment from which Russian roulette may end a path (Mitsuba's `rr_depth`).
+    pub rr_depth: u32,
+    /// Linear gain on the whole image, >= 0.
+    pub exposure: f32,
+    /// Radiance of camera rays that hit nothing; `None` shows the environment.
+    pub background: Option<Vec3>,
+    /// sRGB base colour of meshes that have neither texture nor vertex colours.
+    pub flat_colour: [u8; 3],
+}
+
+impl Default for PathSettings {
+    fn default() -> Self {
+        PathSettings {
+            samples_per_pixel: 16,
+            max_depth: 4,
+            rr_depth: 5,
+            exposure: 1.0,
+            background: None,
+            flat_colour: [180, 180, 180],
+        }
+    }
+}
+
+impl PathSettings {
+    fn validate(&self) -> Result<()> {
+        if self.samples_per_pixel == 0 {
+            return Err(Error::Invalid(
+                "path tracing: samples_per_pixel is 0; expected at least 1".into(),
+            ));
+        }
+        if !(1..=MAX_DEPTH).contains(&self.max_depth) {
+            return Err(Error::Invalid(format!(
+                "path tracing: max_depth is {}; expected 1 to {MAX_DEPTH}",
+                self.max_depth
+            )));
+        }
+        if !(self.exposure.is_finite() && self.exposure >= 0.0) {
+            return Err(Error::Invalid(format!(
+                "path tracing: exposure must be finite and >= 0, got {}",
+                self.exposure
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// Everything a path reads.
+struct Context<'a> {
+    accel: &'a SceneAccel<'a>,
+    instances: &'a [ShadingInstance<'a>],
+    lights: &'a LightSet,
+    settings: &'a PathSettings,
+}
+
+/// Renders every pixel of `view`: linear RGB, row-major, `width * height` of its camera.
+/// `instances[i]` must describe the accelerator's instance `i`; `lights` are the view's (see
+/// [`LightSet::from_view`]). Deterministic from `seed` for any thread count.
+pub fn render_view(
+    accel: &SceneAccel,
+    instances: &[ShadingInstance],
+    view: &View,
+    lights: &LightSet,
+    settings: &PathSettings,
+    seed: u64,
+) -> Result<Vec<Vec3>> {
+    settings.validate()?;
+    if instances.len() != accel.instances().len() {
+        return Err(Error::Invalid(format!(
+            "{} shading instances for a scene of {} instances",
+            instances.len(),
+            accel.instances().len()
+        )));
+    }
+    let ctx = Context {
+        accel,
+        instances,
+        lights,
+        settings,
+    };
+    let camera = &view.camera;
+    let (w, h) = (camera.intrinsics.width, camera.intrinsics.height);
+    let c2w = camera.camera_to_world();
+    let mut out = vec![Vec3::ZERO; w as usize * h as usize];
+    if w == 0 {
+        return Ok(out);
+    }
+    let spp = settings.samples_per_pixel;
+    let scale = settings.exposure / spp as f32;
+    out.par_chunks_mut(w as usize)
+        .enumerate()
+        .for_each(|(v, row)| {
+            for (u, px) in row.iter_mut().enumerate() {
+                let i = v as u64 * u64::from(w) + u as u64;
+                let sampler = PixelSampler::new(hash(&[seed, i]));
+                let mut sum = Vec3::ZERO;
+                for s in 0..spp {
+                    let jitter = sampler.get4(s, 0);
+                    let ray = camera.ray(
+                        &c2w,
+                        u as f64 + f64::from(jitter[0]) - 0.5,
+                        v as f64 + f64::from(jitter[1]) - 0.5,
+                    );
+                    let radiance = trace(&ctx, &ray, &sampler, s);
+                    // A non-finite sample (a degenerate triangle's normal) would spoil the
+                    // pixel; it is dropped.
+                    if radiance.is_finite() {
+                        sum += radiance;
+                    }
+                }
+                *px = sum * scale;
+            }
+        });
+    Ok(out)
+}
+
+/// The power heuristic with exponent 2 for a sample drawn with density `a` against `b`.
+#[inline]
+fn power_heuristic(a: f32, b: f32) -> f32 {
+    let (a2, b2) = (a * a, b * b);
+    if a2 + b2 > 0.0 { a2 / (a2 + b2) } else { 0.0 }
+}
+
+/// The local shading frame at a surface point: `z` is the shading normal turned towards the
+/// ray (the geometric normal where the shading one faces away).
+struct Frame {
+    t: Vec3,
+    b: Vec3,
+    n: Vec3,
+}
+
+impl Frame {
+    fn new(surface: &SurfaceGeometry, towards_viewer: Vec3) -> Frame {
+        let n = if surface.shading.dot(towards_viewer) > 0.0 {
+            surface.shading
+        } else {
+            surface.geometric
+        };
+        let (t, b) = orthonormal_basis(n);
+        Frame { t, b, n }
+    }
+
+    fn to_local(&self, v: Vec3) -> Vec3 {
+        Vec3::new(v.dot(self.t), v.dot(self.b), v.dot(self.n))
+    }
+
+    fn to_world(&self, v: Vec3) -> Vec3 {
+        self.t * v.x + self.b * v.y + self.n * v.z
+    }
+}
+
+/// The radiance one path from the camera ray `camera_ray` carries back (before exposure).
+fn trace(ctx: &Context, camera_ray: &Ray, sampler: &PixelSampler, s: u32) -> Vec3 {
+    let settings = ctx.settings;
+    let mut radiance = Vec3::ZERO;
+    let mut throughput = Vec3::ONE;
+    let mut origin = Vec3::from(camera_ray.origin);
+    let mut dir = Vec3::from(camera_ray.direction).normalize_or_zero();
+    // The density the previous vertex's BSDF drew `dir` with (MIS against light sampling).
+    let mut bsdf_pdf = 0.0f32;
+    for bounce in 0..settings.max_depth {
+        let ray = Ray::new(Vec3A::from(origin), Vec3A::from(dir), 0.0, f32::INFINITY);
+        let hit = ctx.accel.closest(&ray);
+        let t_surface = hit.map_or(f32::INFINITY, |h| h.t);
+        if let Some(e) = ctx.lights.hit(origin, dir, t_surface) {
+            let weight = if bounce == 0 {
+                1.0
+            } else {
+                let on = origin + dir * e.t;
+                power_heuristic(bsdf_pdf, ctx.lights.emitter_pdf(e.emitter, origin, on))
+            };
+            return radiance + throughput * e.radiance * weight;
+        }
+        let Some(hit) = hit else {
+            let escaped = match (bounce, settings.background) {
+                (0, Some(background)) => background,
+                (0, None) => ctx.lights.environment_radiance(dir),
+                _ => {
+                    let weight = power_heuristic(bsdf_pdf, ctx.lights.environment_pdf(dir));
+                    ctx.lights.environment_radiance(dir) * weight
+                }
+            };
+            return radiance + throughput * escaped;
+        };
+        // The next segment would be segment `bounce + 2`.
+        if bounce + 1 >= settings.max_depth {
+            break;
+        }
+        let Some(instance) = ctx.instances.get(hit.instance as usize) else {
+            break;
+        };
+        let Some(surface) = surface_at(instance, &ray, &hit) else {
+            break;
+        };
+        let material = material_at(instance, &hit, settings.flat_colour);
+        let frame = Frame::new(&surface, -dir);
+        let wo = frame.to_local(-dir);
+        let u = sampler.get4(s, 1 + 2 * bounce);
+        let u_next = sampler.get4(s, 2 + 2 * bounce);
+
+        // Next-event estimation. A light behind the true surface cannot reach it, whatever
+        // the shading normal says.
+        if let Some(light) = ctx.lights.sample(surface.origin, u[0], [u[1], u[2]])
+            && light.direction.dot(surface.geometric) > 0.0
+        {
+            let wi = frame.to_local(light.direction);
+            let f = material.eval(wo, wi);
+            if f != Vec3::ZERO && !ctx.lights.occluded(ctx.accel, surface.origin, &light) {
+                let weight = if light.is_delta {
+                    1.0
+                } else {
+                    power_heuristic(light.pdf, material.pdf(wo, wi))
+                };
+                radiance += throughput * f * light.radiance * (wi.z * weight / light.pdf);
+            }
+        }
+
+        // The continuation.
+        let Some(sample) = material.sample(wo, u[3], [u_next[0], u_next[1]]) else {
+            break;
+        };
+        let next = frame.to_world(sample.wi).normalize_or_zero();
+        if next.dot(surface.geometric) <= 0.0 {
+            break;
+        }
+        throughput *= sample.weight;
+        bsdf_pdf = sample.pdf;
+        if bounce + 2 >= settings.rr_depth {
+            let keep = throughput.max_element().min(0.95);
+            if u_next[2] >= keep {
+                break;
+            }
+            throughput /= keep;
+        }
+        origin = surface.origin;
+        dir = next;
+    }
+    radiance
+}
+
+/// The surface model of `instance` at `hit`.
+fn material_at(
+    instance: &ShadingInstance,
+    hit: &crate::accel::Hit,
+    flat: [u8; 3],
+) -> MetallicRoughness {
+    let m = &instance.material;
+    let base = albedo(
+        instance.mesh,
+        hit.triangle as usize,
+        hit.uv.x,
+        hit.uv.y,
+        flat,
+        m,
+    );
+    let unit = |x: f32, default: f32| {
+        if x.is_finite() {
+            x.clamp(0.0, 1.0)
+        } else {
+            default
+        }
+    };
+    MetallicRoughness {
+        base_colour: base.clamp(Vec3::ZERO, Vec3::ONE),
+        metallic: unit(m.metallic, 0.0),
+        roughness: unit(m.roughness, 0.5),
+        specular: unit(m.specular, 0.5),
+    }
+}

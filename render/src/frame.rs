@@ -1,4 +1,5 @@
-//! One frame, end to end: G-buffer, shading, sensor effects, ground truth.
+//! One frame, end to end: G-buffer, shading (direct or path traced), sensor effects, ground
+//! truth.
 //!
 //! Per view randomness (pixel samples, sensor noise) comes from streams keyed by (run seed,
 //! scene, view, purpose), so a frame is the same whether it is rendered in a full run, a
@@ -18,6 +19,8 @@ use crate::camera::pose_to_affine;
 use crate::compose::rng;
 use crate::gbuffer::GBuffer;
 use crate::library::ModelLibrary;
+use crate::pbr::light_set::LightSet;
+use crate::pbr::path::{PathSettings, render_view};
 use crate::scene::{SceneLayout, ShadingInstance, View};
 use crate::sensor::{noisy_depth, noisy_rgb};
 use crate::shade::{ShadeSettings, shade_view, to_srgb8};
@@ -32,7 +35,12 @@ pub mod purpose {
 /// How frames are made.
 #[derive(Debug, Clone)]
 pub struct FrameSettings {
+    /// The direct shader's settings (`integrator = "direct"`).
     pub shade: ShadeSettings,
+    /// The path tracer's settings; `None` renders with the direct shader.
+    pub path: Option<PathSettings>,
+    /// Keep the linear radiance ([`Frame::rgb_linear`]).
+    pub keep_linear: bool,
     pub sensor: Sensor,
     pub visibility: VisibilityRule,
 }
@@ -42,6 +50,9 @@ impl FrameSettings {
     pub fn from_preset(preset: &scenes::preset::Preset) -> FrameSettings {
         FrameSettings {
             shade: ShadeSettings::from_preset(&preset.render),
+            path: (preset.render.integrator == scenes::preset::Integrator::Path)
+                .then(|| PathSettings::from_preset(&preset.render)),
+            keep_linear: preset.render.rgb_linear_exr,
             sensor: preset.sensor.clone(),
             visibility: VisibilityRule::from_preset(&preset.render, preset.camera.depth_scale),
         }
@@ -51,6 +62,9 @@ impl FrameSettings {
 /// A rendered frame.
 pub struct Frame {
     pub rgb: RgbImage,
+    /// The radiance the sRGB image was made from, before sensor noise (when
+    /// [`FrameSettings::keep_linear`] asks for it).
+    pub rgb_linear: Option<image::Rgb32FImage>,
     /// Sensor depth in mm (0 = missing).
     pub depth_mm: DepthMm,
     /// One per annotated object, in the scene's object order.
@@ -163,15 +177,29 @@ impl<'a> PreparedScene<'a> {
         };
         let g = GBuffer::trace(&self.accel, camera);
         timings.gbuffer_s = lap();
-        let linear = shade_view(
-            &self.accel,
-            &self.instances,
-            view,
-            &g,
-            &settings.shade,
-            seed(purpose::SHADE),
-        )?;
+        let linear = match &settings.path {
+            None => shade_view(
+                &self.accel,
+                &self.instances,
+                view,
+                &g,
+                &settings.shade,
+                seed(purpose::SHADE),
+            )?,
+            Some(path) => render_view(
+                &self.accel,
+                &self.instances,
+                view,
+                &LightSet::from_view(&view.lights, view.ambient),
+                path,
+                seed(purpose::SHADE),
+            )?,
+        };
         timings.shade_s = lap();
+        let rgb_linear = settings.keep_linear.then(|| {
+            let data = linear.iter().flat_map(|c| c.to_array()).collect();
+            image::Rgb32FImage::from_raw(w, h, data).expect("one radiance per pixel")
+        });
         let linear: Vec<Vec3> = noisy_rgb(
             &linear,
             w,
@@ -201,6 +229,7 @@ impl<'a> PreparedScene<'a> {
         timings.annotate_s = lap();
         Ok(Frame {
             rgb,
+            rgb_linear,
             depth_mm,
             annotations,
             timings,

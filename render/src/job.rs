@@ -185,6 +185,7 @@ pub fn run_job(cfg: &JobConfig) -> Result<JobSummary> {
             },
         },
         depth_exr: preset.render.depth_exr,
+        rgb_linear_exr: preset.render.rgb_linear_exr,
         ..Default::default()
     };
     let mut writer = SplitWriter::create(
@@ -252,6 +253,7 @@ pub fn run_job(cfg: &JobConfig) -> Result<JobSummary> {
                             .collect();
                         let images = FrameImages {
                             rgb: &frame.rgb,
+                            rgb_linear: frame.rgb_linear.as_ref(),
                             depth_mm: Some(&frame.depth_mm),
                             masks: &masks,
                             masks_visib: &masks_visib,

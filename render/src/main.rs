@@ -32,6 +32,9 @@ Examples:
   # speed: BVH build, primary Mrays/s, frames/s end to end (640x480, ycbv settings)
   pam-render bench --json
 
+  # the path tracer's speed: 16 paths per pixel, depth 4, in the ycbv_pbr room
+  pam-render bench --preset ycbv_pbr --integrator path --spp 16 --max-depth 4
+
   # a point-cloud classification set of rendered single-object views (see clouds --help)
   pam-render clouds --out datasets/clouds";
 
@@ -162,6 +165,12 @@ struct PreviewArgs {
     view: u32,
 }
 
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+enum IntegratorArg {
+    Direct,
+    Path,
+}
+
 #[derive(Args, Debug)]
 struct BenchArgs {
     /// Preset to measure (default ycbv: 10 objects, 640x480; rendered at 1 spp with shadows).
@@ -173,6 +182,15 @@ struct BenchArgs {
     /// Frames rendered and written for the end-to-end figure.
     #[arg(long, default_value_t = 20)]
     frames: u32,
+    /// Integrator to measure (default: the preset's).
+    #[arg(long, value_enum)]
+    integrator: Option<IntegratorArg>,
+    /// Samples per pixel (default: 1 for direct, the preset's for path).
+    #[arg(long)]
+    spp: Option<u32>,
+    /// Path depth for the path tracer (default: the preset's).
+    #[arg(long)]
+    max_depth: Option<u32>,
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
@@ -283,6 +301,12 @@ fn run(cli: Cli) -> Result<(), String> {
                 preset,
                 models_dir: a.models,
                 frames: a.frames,
+                integrator: a.integrator.map(|i| match i {
+                    IntegratorArg::Direct => scenes::preset::Integrator::Direct,
+                    IntegratorArg::Path => scenes::preset::Integrator::Path,
+                }),
+                samples_per_pixel: a.spp,
+                max_depth: a.max_depth,
             };
             let report = run_bench(&cfg).map_err(|e| e.to_string())?;
             if a.json {

@@ -33,7 +33,11 @@ fn digest(mut preset: Preset, seed: u64) -> u64 {
 #[test]
 fn the_builtin_preset_renders_the_pinned_bytes() {
     let preset = Preset::builtin("builtin").unwrap();
-    assert_eq!(digest(preset, 7), 14517877304240121849, "builtin preset, seed 7");
+    assert_eq!(
+        digest(preset, 7),
+        14517877304240121849,
+        "builtin preset, seed 7"
+    );
 }
 
 #[test]
@@ -43,5 +47,9 @@ fn area_lights_ambient_occlusion_and_supersampling_render_the_pinned_bytes() {
     preset.lighting.count = Range::new(2, 2);
     preset.render.ambient_occlusion = true;
     preset.render.samples_per_pixel = 4;
-    assert_eq!(digest(preset, 8), 13461677287302101170, "area lights with AO at 4 spp, seed 8");
+    assert_eq!(
+        digest(preset, 8),
+        13461677287302101170,
+        "area lights with AO at 4 spp, seed 8"
+    );
 }

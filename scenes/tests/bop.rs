@@ -113,6 +113,7 @@ fn random_frame(rng: &mut ChaCha8Rng, n_obj: usize) -> Frame {
 fn images(f: &Frame) -> FrameImages<'_> {
     FrameImages {
         rgb: &f.rgb,
+        rgb_linear: None,
         depth_mm: Some(&f.depth),
         masks: &f.masks,
         masks_visib: &f.visib,
@@ -226,6 +227,7 @@ fn jpeg_rgb_loads_close_to_the_original() {
     let depth = DepthMm::from_pixel(W, H, Luma([500.0]));
     let f = FrameImages {
         rgb: &rgb,
+        rgb_linear: None,
         depth_mm: Some(&depth),
         masks: &[],
         masks_visib: &[],
@@ -520,6 +522,7 @@ fn writer_rejects_inconsistent_frames() {
     let small = RgbImage::new(W - 1, H);
     let bad = FrameImages {
         rgb: &small,
+        rgb_linear: None,
         ..images(&f)
     };
     let e = err_text(w.write_frame(0, 0, &bad, f.ann.clone()));

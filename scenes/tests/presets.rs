@@ -23,7 +23,10 @@ fn parse_err(text: &str) -> String {
 
 #[test]
 fn shipped_presets_parse_validate_and_round_trip() {
-    assert_eq!(Preset::names(), ["builtin", "ycbv", "lm"]);
+    assert_eq!(
+        Preset::names(),
+        ["builtin", "ycbv", "lm", "ycbv_pbr", "lm_pbr"]
+    );
     for &name in Preset::names() {
         let p = builtin(name);
         assert_eq!(p.name, name);

@@ -96,6 +96,7 @@ pub fn export_bop(
             im_id,
             &FrameImages {
                 rgb: &frame.rgb,
+                rgb_linear: None,
                 depth_mm: Some(&frame.depth_mm),
                 masks: &masks,
                 masks_visib: &masks,

@@ -5,7 +5,7 @@
 use glam::{DVec3, Vec3};
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
-use scenes::preset::{LightColour, LightKind, Lighting, Range};
+use scenes::preset::{CeilingLight, LightColour, LightKind, Lighting, Range};
 
 use super::{uniform, uniform_count};
 use crate::camera::Camera;
@@ -68,6 +68,24 @@ fn sample_light(l: &Lighting, look_at: DVec3, rng: &mut ChaCha8Rng) -> Light {
         colour,
         intensity,
         shape,
+    }
+}
+
+/// The ceiling light of one view: a square facing down, centred above the support's origin,
+/// its colour from `lighting.rgb`.
+pub fn ceiling_light(c: &CeilingLight, l: &Lighting, rng: &mut ChaCha8Rng) -> Light {
+    let height = uniform(rng, c.height_mm).abs() as f32;
+    let size = uniform(rng, c.size_mm).abs() as f32;
+    let intensity = uniform(rng, c.intensity).max(0.0) as f32;
+    let colour = Vec3::from_array([0; 3].map(|_| uniform(rng, l.rgb).clamp(0.0, 1.0) as f32));
+    Light {
+        position_mm: Vec3::new(0.0, 0.0, height),
+        colour,
+        intensity,
+        shape: LightShape::Area {
+            size_mm: size,
+            normal: Vec3::NEG_Z,
+        },
     }
 }
 

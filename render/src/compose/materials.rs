@@ -1,12 +1,12 @@
 //! Per-object materials drawn from `[materials]`: specular weight, roughness and a colour
-//! tint (one brightness factor times one factor per channel).
+//! tint (one brightness factor times one factor per channel), and the path tracer's metallic.
 
 use glam::Vec3;
 use rand_chacha::ChaCha8Rng;
 use scenes::preset::{Materials, Range};
 
 use super::uniform;
-use crate::scene::Material;
+pub use crate::scene::Material;
 
 /// One object's material.
 pub fn sample(m: &Materials, rng: &mut ChaCha8Rng) -> Material {
@@ -28,4 +28,9 @@ pub fn sample(m: &Materials, rng: &mut ChaCha8Rng) -> Material {
         tint: channels * brightness,
         metallic: 0.0,
     }
+}
+
+/// One object's metallic, drawn from its own stream (see `materials.metallic`).
+pub fn metallic(m: &Materials, rng: &mut ChaCha8Rng) -> f32 {
+    uniform(rng, m.metallic).clamp(0.0, 1.0) as f32
 }

@@ -74,13 +74,17 @@ impl<'a> Composer<'a> {
             }
         };
         let mut material_rng = scene_rng(rng::purpose::MATERIALS);
+        let mut metallic_rng = scene_rng(rng::purpose::METALLIC);
         let objects: Vec<PlacedObject> = placed
             .into_iter()
             .map(|(model, pose)| PlacedObject {
                 model,
                 pose,
                 annotated: self.library.models[model].is_target,
-                material: materials::sample(&preset.materials, &mut material_rng),
+                material: materials::Material {
+                    metallic: materials::metallic(&preset.materials, &mut metallic_rng),
+                    ..materials::sample(&preset.materials, &mut material_rng)
+                },
             })
             .collect();
         let surfaces =
@@ -91,7 +95,14 @@ impl<'a> Composer<'a> {
                 let (camera, look_at) =
                     views::sample_view(preset, &self.hulls, &objects, &mut cam_rng);
                 let mut light_rng = rng::stream(run_seed, scene_index, v, rng::purpose::LIGHTS);
-                lights::sample_view_lighting(&preset.lighting, camera, look_at, &mut light_rng)
+                let mut view =
+                    lights::sample_view_lighting(&preset.lighting, camera, look_at, &mut light_rng);
+                if let Some(ceiling) = &preset.lighting.ceiling {
+                    let mut r = rng::stream(run_seed, scene_index, v, rng::purpose::CEILING);
+                    view.lights
+                        .push(lights::ceiling_light(ceiling, &preset.lighting, &mut r));
+                }
+                view
             })
             .collect();
         Ok(SceneLayout {

@@ -27,6 +27,10 @@ pub mod purpose {
     pub const CAMERA: u64 = 5;
     /// One view's lights and ambient term.
     pub const LIGHTS: u64 = 6;
+    /// One view's ceiling light (`[lighting.ceiling]`).
+    pub const CEILING: u64 = 7;
+    /// Per-object metallic (`materials.metallic`).
+    pub const METALLIC: u64 = 8;
     /// First value free for users outside composition.
     pub const USER: u64 = 100;
 }

@@ -32,7 +32,7 @@ use crate::shade::lights::orthonormal_basis;
 use crate::shade::material::albedo;
 
 /// The longest path [`PathSettings::max_depth`] may ask for.
-pub const MAX_DEPTH: u32 = 64;
+pub const MAX_DEPTH: u32 = scenes::preset::MAX_PATH_DEPTH;
 
 /// How the path tracer renders a view.
 #[derive(Debug, Clone, PartialEq)]
@@ -65,6 +65,15 @@ impl Default for PathSettings {
 }
 
 impl PathSettings {
+    /// The settings a preset's `[render]` table asks for; the rest keep their defaults.
+    pub fn from_preset(render: &scenes::preset::Render) -> Self {
+        PathSettings {
+            samples_per_pixel: render.samples_per_pixel.max(1),
+            max_depth: render.max_depth,
+            ..Default::default()
+        }
+    }
+
     fn validate(&self) -> Result<()> {
         if self.samples_per_pixel == 0 {
             return Err(Error::Invalid(
@@ -106,6 +115,37 @@ pub fn render_view(
     settings: &PathSettings,
     seed: u64,
 ) -> Result<Vec<Vec3>> {
+    render_view_counted(accel, instances, view, lights, settings, seed).map(|(image, _)| image)
+}
+
+/// What a rendered view cost.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct PathStats {
+    /// Camera paths (pixels times samples).
+    pub paths: u64,
+    /// Rays traced through the scene's BVH: closest-hit and shadow rays.
+    pub rays: u64,
+}
+
+impl std::ops::Add for PathStats {
+    type Output = PathStats;
+    fn add(self, o: PathStats) -> PathStats {
+        PathStats {
+            paths: self.paths + o.paths,
+            rays: self.rays + o.rays,
+        }
+    }
+}
+
+/// [`render_view`] with the paths and rays it traced.
+pub fn render_view_counted(
+    accel: &SceneAccel,
+    instances: &[ShadingInstance],
+    view: &View,
+    lights: &LightSet,
+    settings: &PathSettings,
+    seed: u64,
+) -> Result<(Vec<Vec3>, PathStats)> {
     settings.validate()?;
     if instances.len() != accel.instances().len() {
         return Err(Error::Invalid(format!(
@@ -125,13 +165,15 @@ pub fn render_view(
     let c2w = camera.camera_to_world();
     let mut out = vec![Vec3::ZERO; w as usize * h as usize];
     if w == 0 {
-        return Ok(out);
+        return Ok((out, PathStats::default()));
     }
     let spp = settings.samples_per_pixel;
     let scale = settings.exposure / spp as f32;
-    out.par_chunks_mut(w as usize)
+    let stats = out
+        .par_chunks_mut(w as usize)
         .enumerate()
-        .for_each(|(v, row)| {
+        .map(|(v, row)| {
+            let mut rays = 0u64;
             for (u, px) in row.iter_mut().enumerate() {
                 let i = v as u64 * u64::from(w) + u as u64;
                 let sampler = PixelSampler::new(hash(&[seed, i]));
@@ -143,7 +185,7 @@ pub fn render_view(
                         u as f64 + f64::from(jitter[0]) - 0.5,
                         v as f64 + f64::from(jitter[1]) - 0.5,
                     );
-                    let radiance = trace(&ctx, &ray, &sampler, s);
+                    let radiance = trace(&ctx, &ray, &sampler, s, &mut rays);
                     // A non-finite sample (a degenerate triangle's normal) would spoil the
                     // pixel; it is dropped.
                     if radiance.is_finite() {
@@ -152,8 +194,13 @@ pub fn render_view(
                 }
                 *px = sum * scale;
             }
-        });
-    Ok(out)
+            PathStats {
+                paths: row.len() as u64 * u64::from(spp),
+                rays,
+            }
+        })
+        .reduce(PathStats::default, |a, b| a + b);
+    Ok((out, stats))
 }
 
 /// The power heuristic with exponent 2 for a sample drawn with density `a` against `b`.
@@ -192,7 +239,8 @@ impl Frame {
 }
 
 /// The radiance one path from the camera ray `camera_ray` carries back (before exposure).
-fn trace(ctx: &Context, camera_ray: &Ray, sampler: &PixelSampler, s: u32) -> Vec3 {
+/// `rays` counts the BVH queries.
+fn trace(ctx: &Context, camera_ray: &Ray, sampler: &PixelSampler, s: u32, rays: &mut u64) -> Vec3 {
     let settings = ctx.settings;
     let mut radiance = Vec3::ZERO;
     let mut throughput = Vec3::ONE;
@@ -203,6 +251,7 @@ fn trace(ctx: &Context, camera_ray: &Ray, sampler: &PixelSampler, s: u32) -> Vec
     for bounce in 0..settings.max_depth {
         let ray = Ray::new(Vec3A::from(origin), Vec3A::from(dir), 0.0, f32::INFINITY);
         let hit = ctx.accel.closest(&ray);
+        *rays += 1;
         let t_surface = hit.map_or(f32::INFINITY, |h| h.t);
         if let Some(e) = ctx.lights.hit(origin, dir, t_surface) {
             let weight = if bounce == 0 {
@@ -247,7 +296,11 @@ fn trace(ctx: &Context, camera_ray: &Ray, sampler: &PixelSampler, s: u32) -> Vec
         {
             let wi = frame.to_local(light.direction);
             let f = material.eval(wo, wi);
-            if f != Vec3::ZERO && !ctx.lights.occluded(ctx.accel, surface.origin, &light) {
+            let visible = f != Vec3::ZERO && {
+                *rays += 1;
+                !ctx.lights.occluded(ctx.accel, surface.origin, &light)
+            };
+            if visible {
                 let weight = if light.is_delta {
                     1.0
                 } else {

@@ -42,19 +42,44 @@ pub fn directions() -> [[u32; BITS]; 4] {
     v
 }
 
-/// The unscrambled Sobol coordinate of `index` in dimension `dim` (0..4), as 32 bits.
+/// The unscrambled Sobol coordinate of `index` in dimension `dim` (0..4), as 32 bits: the
+/// XOR of the direction numbers of the index's set bits.
 pub fn sobol(index: u32, dim: usize, directions: &[[u32; BITS]; 4]) -> u32 {
     let mut x = 0;
     let mut i = index;
-    let mut k = 0;
     while i != 0 {
-        if i & 1 == 1 {
-            x ^= directions[dim][k];
-        }
-        i >>= 1;
-        k += 1;
+        x ^= directions[dim][i.trailing_zeros() as usize];
+        i &= i - 1;
     }
     x
+}
+
+/// The first four Sobol dimensions as byte tables: `TABLES[d][k][b]` is the coordinate of the
+/// index `b << 8k`, so that, the generator being linear over GF(2), the coordinate of any index
+/// is the XOR of four lookups. 16 KiB, which stays in the L1 cache.
+struct Tables([[[u32; 256]; 4]; 4]);
+
+fn tables() -> &'static Tables {
+    static TABLES: std::sync::OnceLock<Box<Tables>> = std::sync::OnceLock::new();
+    TABLES.get_or_init(|| {
+        let v = directions();
+        let mut t = Box::new(Tables([[[0; 256]; 4]; 4]));
+        for (d, dim) in t.0.iter_mut().enumerate() {
+            for (k, bytes) in dim.iter_mut().enumerate() {
+                for (b, x) in bytes.iter_mut().enumerate() {
+                    *x = sobol((b as u32) << (8 * k), d, &v);
+                }
+            }
+        }
+        t
+    })
+}
+
+/// [`sobol`] by table lookups.
+#[inline]
+fn sobol_fast(index: u32, dim: &[[u32; 256]; 4]) -> u32 {
+    let [b0, b1, b2, b3] = index.to_le_bytes();
+    dim[0][b0 as usize] ^ dim[1][b1 as usize] ^ dim[2][b2 as usize] ^ dim[3][b3 as usize]
 }
 
 /// Laine and Karras's hash-based permutation, in which every output bit depends only on the
@@ -78,27 +103,44 @@ pub fn owen_scramble(x: u32, seed: u32) -> u32 {
 #[derive(Debug, Clone)]
 pub struct PixelSampler {
     key: u64,
-    directions: [[u32; BITS]; 4],
 }
 
 impl PixelSampler {
     /// The sequences keyed by `key` (hash the run seed, scene, view and pixel into it).
     pub fn new(key: u64) -> PixelSampler {
-        PixelSampler {
-            key,
-            directions: directions(),
-        }
+        PixelSampler { key }
     }
 
     /// Sample `index` of dimension group `group` (four dimensions, each in `[0, 1)`).
     pub fn get4(&self, index: u32, group: u32) -> [f32; 4] {
+        let t = tables();
         let h = hash(&[self.key, u64::from(group)]);
         let shuffled = owen_scramble(index, h as u32);
         std::array::from_fn(|d| {
             let seed = hash(&[h, d as u64 + 1]) as u32;
-            let x = owen_scramble(sobol(shuffled, d, &self.directions), seed);
+            let x = owen_scramble(sobol_fast(shuffled, &t.0[d]), seed);
             // The top 24 bits, so the f32 is exact and below 1.
             (x >> 8) as f32 * (1.0 / 16_777_216.0)
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_tables_give_the_sobol_points() {
+        let v = directions();
+        let t = tables();
+        for i in (0..4096u32).chain([u32::MAX, 0x8000_0001, 0x1234_5678, 0xdead_beef]) {
+            for d in 0..4 {
+                assert_eq!(
+                    sobol_fast(i, &t.0[d]),
+                    sobol(i, d, &v),
+                    "index {i}, dim {d}"
+                );
+            }
+        }
     }
 }

@@ -38,6 +38,11 @@ pub fn depth_exr_path(scene_dir: &Path, im_id: u32) -> PathBuf {
     scene_dir.join("depth_exr").join(format!("{im_id:06}.exr"))
 }
 
+/// `rgb_linear/{im_id:06}.exr` in a scene folder: linear RGB radiance (pam's extension).
+pub fn rgb_linear_exr_path(scene_dir: &Path, im_id: u32) -> PathBuf {
+    scene_dir.join("rgb_linear").join(format!("{im_id:06}.exr"))
+}
+
 /// `mask/{im_id:06}_{gt_id:06}.png`: the object's silhouette, ignoring occlusion.
 pub fn mask_path(scene_dir: &Path, im_id: u32, gt_id: usize) -> PathBuf {
     scene_dir

@@ -18,6 +18,7 @@
 
 pub mod camera;
 pub mod exr_depth;
+pub mod exr_rgb;
 pub mod gt;
 pub mod gt_info;
 pub mod images;
@@ -29,6 +30,7 @@ pub mod writer;
 
 pub use camera::{CameraEntry, DatasetCamera, read_scene_camera, scene_camera_to_json};
 pub use exr_depth::{read_depth_exr, write_depth_exr};
+pub use exr_rgb::{read_rgb_linear_exr, write_rgb_linear_exr};
 pub use gt::{GtEntry, read_scene_gt, scene_gt_to_json};
 pub use gt_info::{GtInfo, bbox_xywh, read_scene_gt_info, scene_gt_info_to_json, visib_fract};
 pub use images::{DepthMm, RgbFormat};

@@ -41,6 +41,8 @@ pub struct WriterOptions {
     pub depth: bool,
     /// Whether frames also get exact float depth as EXR (`depth_exr/`); default false.
     pub depth_exr: bool,
+    /// Whether frames also get linear RGB as EXR (`rgb_linear/`); default false.
+    pub rgb_linear_exr: bool,
     /// Whether frames have `mask/` and `mask_visib/` images; default true.
     pub masks: bool,
     /// Rewrite the scene JSON files after this many recorded frames (at least 1; default 1).
@@ -55,6 +57,7 @@ impl Default for WriterOptions {
             rgb: RgbFormat::default(),
             depth: true,
             depth_exr: false,
+            rgb_linear_exr: false,
             masks: true,
             flush_every: 1,
         }
@@ -66,6 +69,8 @@ impl Default for WriterOptions {
 #[derive(Debug, Clone, Copy)]
 pub struct FrameImages<'a> {
     pub rgb: &'a RgbImage,
+    /// Linear RGB radiance, required when [`WriterOptions::rgb_linear_exr`] is set.
+    pub rgb_linear: Option<&'a image::Rgb32FImage>,
     /// Depth in millimetres (0 = missing), quantised with the frame's `depth_scale`.
     pub depth_mm: Option<&'a DepthMm>,
     pub masks: &'a [GrayImage],
@@ -257,6 +262,9 @@ impl SplitWriter {
                 super::write_depth_exr(&layout::depth_exr_path(&dir, im_id), depth)?;
             }
         }
+        if let Some(linear) = images.rgb_linear.filter(|_| self.options.rgb_linear_exr) {
+            super::write_rgb_linear_exr(&layout::rgb_linear_exr_path(&dir, im_id), linear)?;
+        }
         images::write_rgb(
             &layout::rgb_path(&dir, im_id, self.options.rgb.extension()),
             images.rgb,
@@ -350,6 +358,9 @@ impl SplitWriter {
     /// The image files a complete frame with `n_gt` instances has.
     fn frame_files(&self, dir: &Path, im_id: u32, n_gt: usize) -> Vec<PathBuf> {
         let mut files = vec![layout::rgb_path(dir, im_id, self.options.rgb.extension())];
+        if self.options.rgb_linear_exr {
+            files.push(layout::rgb_linear_exr_path(dir, im_id));
+        }
         if self.options.depth {
             files.push(layout::depth_path(dir, im_id));
             if self.options.depth_exr {
@@ -461,6 +472,17 @@ impl SplitWriter {
         };
         if f.rgb.dimensions() != want {
             return Err(size_err("rgb", f.rgb.dimensions()));
+        }
+        match (self.options.rgb_linear_exr, f.rgb_linear) {
+            (true, None) => {
+                return Err(Error::Invalid(format!(
+                    "{place}: linear RGB missing (WriterOptions::rgb_linear_exr is set)"
+                )));
+            }
+            (true, Some(l)) if l.dimensions() != want => {
+                return Err(size_err("linear rgb", l.dimensions()));
+            }
+            _ => {}
         }
         match (self.options.depth, f.depth_mm) {
             (true, None) => return Err(Error::Invalid(format!("{place}: depth image missing"))),

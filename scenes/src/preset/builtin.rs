@@ -5,10 +5,12 @@ pub(crate) const SHIPPED: &[(&str, &str)] = &[
     ("builtin", include_str!("../../presets/builtin.toml")),
     ("ycbv", include_str!("../../presets/ycbv.toml")),
     ("lm", include_str!("../../presets/lm.toml")),
+    ("ycbv_pbr", include_str!("../../presets/ycbv_pbr.toml")),
+    ("lm_pbr", include_str!("../../presets/lm_pbr.toml")),
 ];
 
 /// The names of the shipped presets.
-pub(crate) const NAMES: &[&str] = &["builtin", "ycbv", "lm"];
+pub(crate) const NAMES: &[&str] = &["builtin", "ycbv", "lm", "ycbv_pbr", "lm_pbr"];
 
 /// The TOML text of the shipped preset `name`.
 pub(crate) fn text(name: &str) -> Option<&'static str> {

@@ -50,6 +50,34 @@ pub struct Lighting {
     pub area_size_mm: Range<f64>,
     /// Uniform ambient light as a fraction of full scale, in [0, 1].
     pub ambient: Range<f64>,
+    /// A square emitter above the room facing down, in every view besides the `count` lights
+    /// (BlenderProc's emissive ceiling plane); none when absent.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ceiling: Option<CeilingLight>,
+}
+
+/// `[lighting.ceiling]`: BlenderProc's emissive plane above the room, drawn per view from its
+/// own stream (so adding it changes no other draw). Its colour is drawn from `lighting.rgb`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CeilingLight {
+    /// Height of the emitter's centre above the support plane, mm (BlenderProc: 10 m).
+    pub height_mm: Range<f64>,
+    /// Side of the square, mm (BlenderProc: 6 m).
+    pub size_mm: Range<f64>,
+    /// Strength as for the other lights: the intensity along the normal, 1 lighting a white
+    /// surface 1 m away to full scale.
+    pub intensity: Range<f64>,
+}
+
+impl Default for CeilingLight {
+    fn default() -> Self {
+        CeilingLight {
+            height_mm: Range::new(10_000.0, 10_000.0),
+            size_mm: Range::new(6000.0, 6000.0),
+            intensity: Range::new(25.0, 50.0),
+        }
+    }
 }
 
 impl Default for Lighting {
@@ -65,6 +93,7 @@ impl Default for Lighting {
             intensity: Range::new(0.8, 1.5),
             area_size_mm: Range::new(100.0, 400.0),
             ambient: Range::new(0.15, 0.3),
+            ceiling: None,
         }
     }
 }
@@ -78,6 +107,9 @@ pub struct Materials {
     pub specular: Range<f64>,
     /// Roughness, in [0, 1] (0 = mirror-like highlight; a Phong renderer maps it to shininess).
     pub roughness: Range<f64>,
+    /// glTF metallic, in [0, 1] (0 = dielectric, 1 = metal); only the path tracer reads it.
+    /// It is drawn from its own stream, so adding it changes no other draw.
+    pub metallic: Range<f64>,
     /// Each colour channel of the texture or vertex colour is scaled by a factor uniform in
     /// `1 ± colour_jitter`, in [0, 1].
     pub colour_jitter: f64,
@@ -91,6 +123,7 @@ impl Default for Materials {
         Materials {
             specular: Range::new(0.0, 0.5),
             roughness: Range::new(0.3, 1.0),
+            metallic: Range::new(0.0, 0.0),
             colour_jitter: 0.05,
             brightness_jitter: 0.1,
         }

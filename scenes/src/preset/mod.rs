@@ -40,10 +40,10 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 pub use camera::{Camera, CameraModel, CustomIntrinsics, NamedCamera};
-pub use lighting::{LightColour, LightKind, Lighting, Materials};
+pub use lighting::{CeilingLight, LightColour, LightKind, Lighting, Materials};
 pub use objects::{DistractorSource, ObjectRef, ObjectSet, Objects};
 pub use range::Range;
-pub use render::{Render, RgbFormat, Visibility};
+pub use render::{Integrator, MAX_PATH_DEPTH, Render, RgbFormat, Visibility};
 pub use scene::{Physics, Placement, SceneSetup, Support};
 pub use sensor::{DepthNoiseModel, DepthSensor, RgbSensor, Sensor};
 
@@ -98,7 +98,7 @@ impl PartialEq for Source {
 }
 
 impl Preset {
-    /// The names of the shipped presets: `builtin`, `ycbv`, `lm`.
+    /// The names of the shipped presets: `builtin`, `ycbv`, `lm`, `ycbv_pbr`, `lm_pbr`.
     pub fn names() -> &'static [&'static str] {
         builtin::NAMES
     }

@@ -341,6 +341,11 @@ fn lighting(p: &Preset) -> Check {
     if l.kinds.contains(&LightKind::Area) {
         range_positive("lighting.area_size_mm", &l.area_size_mm, true)?;
     }
+    if let Some(c) = &l.ceiling {
+        range_positive("lighting.ceiling.height_mm", &c.height_mm, true)?;
+        range_positive("lighting.ceiling.size_mm", &c.size_mm, true)?;
+        range_positive("lighting.ceiling.intensity", &c.intensity, false)?;
+    }
     range_within("lighting.ambient", &l.ambient, 0.0, 1.0)
 }
 
@@ -348,6 +353,7 @@ fn materials(p: &Preset) -> Check {
     let m = &p.materials;
     range_within("materials.specular", &m.specular, 0.0, 1.0)?;
     range_within("materials.roughness", &m.roughness, 0.0, 1.0)?;
+    range_within("materials.metallic", &m.metallic, 0.0, 1.0)?;
     within("materials.colour_jitter", m.colour_jitter, 0.0, 1.0)?;
     within("materials.brightness_jitter", m.brightness_jitter, 0.0, 1.0)
 }
@@ -369,6 +375,13 @@ fn render(p: &Preset) -> Check {
         );
     }
     non_negative("render.visib_delta_mm", r.visib_delta_mm)?;
+    at_least("render.max_depth", r.max_depth, 1)?;
+    at_most(
+        "render.max_depth",
+        r.max_depth,
+        super::MAX_PATH_DEPTH,
+        "the path tracer's longest path",
+    )?;
     if let Some([w, h]) = r.image_size_px {
         let sides = ["render.image_size_px[0]", "render.image_size_px[1]"];
         image_size("render.image_size_px", sides, w, h)?;

@@ -349,3 +349,74 @@ fn full_disk_is_an_error_and_loses_no_finished_frame() {
         }
     }
 }
+
+/// [`config`] path traced, with the ceiling light, metallic objects and both EXR outputs.
+fn path_config(out: &Path, scenes: u32) -> JobConfig {
+    let mut cfg = config(out, scenes);
+    let p = &mut cfg.preset;
+    p.render.integrator = scenes::preset::Integrator::Path;
+    p.render.samples_per_pixel = 2;
+    p.render.max_depth = 3;
+    p.render.rgb_linear_exr = true;
+    p.render.depth_exr = true;
+    p.lighting.ceiling = Some(scenes::preset::CeilingLight::default());
+    p.materials.metallic = scenes::preset::Range::new(0.0, 1.0);
+    cfg
+}
+
+#[test]
+fn path_tracing_keeps_the_bytes_for_any_threads_shards_or_resume_and_the_ground_truth() {
+    let (a, b, direct) = (
+        tempfile::tempdir().unwrap(),
+        tempfile::tempdir().unwrap(),
+        tempfile::tempdir().unwrap(),
+    );
+    run_with_threads(&path_config(a.path(), 2), 1).unwrap();
+    for i in [1, 0] {
+        let mut cfg = path_config(b.path(), 2);
+        cfg.shard = (i, 2);
+        run_with_threads(&cfg, 2).unwrap();
+    }
+    assert_same_files(a.path(), b.path());
+
+    // A frame lost to a kill is rendered again to the same bytes.
+    let s1 = b.path().join("train_pbr/000001");
+    std::fs::remove_file(s1.join("rgb/000001.png")).unwrap();
+    std::fs::remove_file(s1.join("rgb_linear/000001.exr")).unwrap();
+    let mut cfg = path_config(b.path(), 2);
+    cfg.resume = true;
+    assert_eq!(run_job(&cfg).unwrap().frames_rendered, 1);
+    assert_same_files(a.path(), b.path());
+
+    // The ground truth does not depend on the integrator: only the pictures and the recorded
+    // settings differ from a direct run of the same preset.
+    let mut cfg = path_config(direct.path(), 2);
+    cfg.preset.render.integrator = scenes::preset::Integrator::Direct;
+    run_job(&cfg).unwrap();
+    let (fa, fd) = (files(a.path()), files(direct.path()));
+    assert_eq!(fa.keys().collect::<Vec<_>>(), fd.keys().collect::<Vec<_>>());
+    let mut pictures = 0;
+    for (k, v) in &fa {
+        let top = k.iter().nth(2).and_then(|c| c.to_str()).unwrap_or("");
+        if top == "rgb" || top == "rgb_linear" || k.ends_with("pam_render.json") {
+            pictures += usize::from(v != &fd[k]);
+        } else {
+            assert!(v == &fd[k], "{} differs between the integrators", k.display());
+        }
+    }
+    assert!(pictures >= 8, "only {pictures} pictures differ");
+
+    // The linear EXR is the sRGB image before tone mapping (the preset's sensor is clean).
+    let linear = scenes::bop::read_rgb_linear_exr(&s1.join("rgb_linear/000000.exr")).unwrap();
+    let rgb = image::open(s1.join("rgb/000000.png")).unwrap().to_rgb8();
+    let pixels: Vec<glam::Vec3> = linear
+        .pixels()
+        .map(|p| glam::Vec3::from_array(p.0))
+        .collect();
+    let mean = pixels.iter().sum::<glam::Vec3>() / pixels.len() as f32;
+    assert!(mean.min_element() > 0.01, "a black picture: mean {mean}");
+    assert_eq!(
+        pam_render::shade::to_srgb8(&pixels, linear.width(), linear.height()),
+        rgb
+    );
+}

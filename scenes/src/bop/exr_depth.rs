@@ -16,7 +16,12 @@ pub fn write_depth_exr(path: &Path, depth_mm: &DepthMm) -> SceneResult<()> {
     let layer = Layer::new(
         (w as usize, h as usize),
         LayerAttributes::named("depth_mm"),
-        Encoding::FAST_LOSSLESS,
+        // Blocks in increasing order: the parallel compressor's default order is whichever
+        // block finishes first, and the same frame must give the same bytes.
+        Encoding {
+            line_order: LineOrder::Increasing,
+            ..Encoding::FAST_LOSSLESS
+        },
         AnyChannels::sort(SmallVec::from_vec(vec![channel])),
     );
     let mut bytes = Vec::new();

@@ -22,7 +22,12 @@ pub fn write_rgb_linear_exr(path: &Path, rgb: &Rgb32FImage) -> SceneResult<()> {
     let layer = Layer::new(
         (w as usize, h as usize),
         LayerAttributes::named("rgb_linear"),
-        Encoding::FAST_LOSSLESS,
+        // Blocks in increasing order: the parallel compressor's default order is whichever
+        // block finishes first, and the same frame must give the same bytes.
+        Encoding {
+            line_order: LineOrder::Increasing,
+            ..Encoding::FAST_LOSSLESS
+        },
         AnyChannels::sort(SmallVec::from_vec(vec![
             channel(0, "R"),
             channel(1, "G"),

@@ -12,6 +12,7 @@ pub mod bench;
 pub mod camera;
 pub mod cloud_views;
 pub mod compose;
+pub mod export_mitsuba;
 pub mod frame;
 pub mod gbuffer;
 pub mod job;

@@ -84,6 +84,41 @@ enum Command {
     /// declares and with DenseFusion's and BOP's lists; optionally write a models_info.json.
     #[command(after_help = MODELS_INFO_EXAMPLES)]
     ModelsInfo(ModelsInfoArgs),
+    /// Write one frame as a Mitsuba 3 scene (XML, PLY meshes, textures), optionally with
+    /// pam's own path-traced render of it, to check the path tracer against Mitsuba.
+    #[command(after_help = EXPORT_EXAMPLES)]
+    ExportMitsuba(ExportArgs),
+}
+
+const EXPORT_EXAMPLES: &str = "Examples:
+  # view 0 of scene 0 of the ycbv_pbr preset, with pam's render at 1024 spp beside it
+  pam-render export-mitsuba --preset ycbv_pbr --models ../shared/meshes/ycbv \\
+                            --seed 0 --scene 0 --view 0 --out /tmp/frame --render-spp 1024
+  # then: mitsuba -m llvm_ad_rgb /tmp/frame/scene.xml   (see render/reference/README.md)";
+
+#[derive(Args, Debug)]
+struct ExportArgs {
+    #[command(flatten)]
+    common: SceneArgs,
+    /// Folder to write (scene.xml, meshes/, textures/, frame.json).
+    #[arg(long)]
+    out: PathBuf,
+    /// Scene index.
+    #[arg(long, default_value_t = 0)]
+    scene: u32,
+    /// View index within the scene.
+    #[arg(long, default_value_t = 0)]
+    view: u32,
+    /// Mitsuba's samples per pixel, written into scene.xml.
+    #[arg(long, default_value_t = 1024)]
+    spp: u32,
+    /// Also render the frame with pam at this many samples per pixel (pam.exr, instance.png).
+    #[arg(long)]
+    render_spp: Option<u32>,
+    /// Make every surface Lambertian (specular and metallic 0, objects and room), the
+    /// materials that both renderers model identically.
+    #[arg(long)]
+    lambert: bool,
 }
 
 const MODELS_INFO_EXAMPLES: &str = "Examples:
@@ -293,6 +328,34 @@ fn run(cli: Cli) -> Result<(), String> {
             };
             write_preview(&cfg, &a.out).map_err(|e| e.to_string())?;
             println!("wrote {}", a.out.display());
+        }
+        Some(Command::ExportMitsuba(a)) => {
+            set_threads(a.common.threads)?;
+            let mut preset = Preset::resolve(&a.common.preset).map_err(|e| e.to_string())?;
+            if a.lambert {
+                pam_render::export_mitsuba::make_lambertian(&mut preset);
+            }
+            let cfg = pam_render::export_mitsuba::ExportConfig {
+                preset,
+                models_dir: a.common.models,
+                seed: a.common.seed,
+                scene: u64::from(a.scene),
+                view: a.view,
+                out: a.out.clone(),
+                mitsuba_spp: a.spp,
+                render_spp: a.render_spp,
+            };
+            let summary =
+                pam_render::export_mitsuba::export_mitsuba(&cfg).map_err(|e| e.to_string())?;
+            println!(
+                "wrote {}: {} shapes, {} emitters{}",
+                a.out.join("scene.xml").display(),
+                summary.instances,
+                summary.emitters,
+                summary
+                    .render_s
+                    .map_or(String::new(), |t| format!(", pam.exr rendered in {t:.2} s"))
+            );
         }
         Some(Command::Bench(a)) => {
             set_threads(a.threads)?;

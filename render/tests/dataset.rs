@@ -401,7 +401,11 @@ fn path_tracing_keeps_the_bytes_for_any_threads_shards_or_resume_and_the_ground_
         if top == "rgb" || top == "rgb_linear" || k.ends_with("pam_render.json") {
             pictures += usize::from(v != &fd[k]);
         } else {
-            assert!(v == &fd[k], "{} differs between the integrators", k.display());
+            assert!(
+                v == &fd[k],
+                "{} differs between the integrators",
+                k.display()
+            );
         }
     }
     assert!(pictures >= 8, "only {pictures} pictures differ");

@@ -26,8 +26,8 @@ pub fn surfaces(scene: &SceneSetup, rng: &mut ChaCha8Rng) -> Vec<Surface> {
     // off leaves the other draws as they were.
     // Each texture has its own seed, drawn here; it is only generated when it is used.
     let (support_seed, wall_seed): (u64, u64) = (rng.random(), rng.random());
-    let support_mat = surface_material(rng);
-    let wall_mat = surface_material(rng);
+    let support_mat = surface_material(scene, rng);
+    let wall_mat = surface_material(scene, rng);
     // Texture repeat period in mm: a plank, a tile group, a noise patch of 15-60 cm.
     let support_period = rng.random_range(150.0..600.0f32);
     let wall_period = rng.random_range(300.0..1200.0f32);
@@ -68,10 +68,18 @@ fn texture(scene: &SceneSetup, seed: u64) -> Arc<Texture> {
     }
 }
 
-fn surface_material(rng: &mut ChaCha8Rng) -> Material {
+/// Specular level 0-0.3 and roughness 0.4-1, or the preset's ranges by rescaling the same
+/// draws (so that setting them moves no other draw).
+fn surface_material(scene: &SceneSetup, rng: &mut ChaCha8Rng) -> Material {
+    let specular: f32 = rng.random_range(0.0..0.3);
+    let roughness: f32 = rng.random_range(0.4..1.0);
+    let rescale = |x: f32, lo: f32, hi: f32, r: Option<scenes::preset::Range<f64>>| match r {
+        Some(r) => (r.min + (r.max - r.min) * f64::from((x - lo) / (hi - lo))) as f32,
+        None => x,
+    };
     Material {
-        specular: rng.random_range(0.0..0.3),
-        roughness: rng.random_range(0.4..1.0),
+        specular: rescale(specular, 0.0, 0.3, scene.surface_specular),
+        roughness: rescale(roughness, 0.4, 1.0, scene.surface_roughness),
         tint: Vec3::ONE,
         metallic: 0.0,
     }

@@ -91,6 +91,13 @@ pub struct SceneSetup {
     pub max_tries: u32,
     /// `physics` only: the simulation.
     pub physics: Physics,
+    /// Specular level of the support and the walls, in [0, 1] (default 0-0.3). A range here
+    /// rescales the default draw, so setting it changes no other draw.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub surface_specular: Option<Range<f64>>,
+    /// Roughness of the support and the walls, in [0, 1] (default 0.4-1), rescaled likewise.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub surface_roughness: Option<Range<f64>>,
 }
 
 impl Default for SceneSetup {
@@ -107,6 +114,8 @@ impl Default for SceneSetup {
             neighbour_distance_mm: Range::new(10.0, 200.0),
             max_tries: 200,
             physics: Physics::default(),
+            surface_specular: None,
+            surface_roughness: None,
         }
     }
 }

@@ -261,6 +261,12 @@ fn camera(p: &Preset) -> Check {
 fn scene(p: &Preset) -> Check {
     let s = &p.scene;
     size_positive("scene.support_size_mm", s.support_size_mm)?;
+    if let Some(r) = &s.surface_specular {
+        range_within("scene.surface_specular", r, 0.0, 1.0)?;
+    }
+    if let Some(r) = &s.surface_roughness {
+        range_within("scene.surface_roughness", r, 0.0, 1.0)?;
+    }
     if s.walls {
         positive("scene.wall_height_mm", s.wall_height_mm)?;
     }

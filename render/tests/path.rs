@@ -363,18 +363,25 @@ fn the_error_halves_as_the_samples_quadruple() {
     let (scene, v, lights) = bounce_scene();
     // The reference uses other sequences (another seed), so its own error is independent.
     let reference = render(&scene, &v, &lights, &settings(4096, 4), 99);
+    // The RMS error over eight seeds: one image's is itself a noisy estimate.
     let errors: Vec<f64> = [4, 16, 64]
         .iter()
         .map(|&spp| {
-            rmse(
-                &render(&scene, &v, &lights, &settings(spp, 4), 1),
-                &reference,
-            )
+            let mse: f64 = (1..=8)
+                .map(|seed| {
+                    rmse(
+                        &render(&scene, &v, &lights, &settings(spp, 4), seed),
+                        &reference,
+                    )
+                    .powi(2)
+                })
+                .sum();
+            (mse / 8.0).sqrt()
         })
         .collect();
     for pair in errors.windows(2) {
         let ratio = pair[0] / pair[1];
-        assert!(ratio > 1.6, "errors {errors:?}: ratio {ratio} as spp x4");
+        assert!(ratio > 1.7, "errors {errors:?}: ratio {ratio} as spp x4");
     }
 }
 

@@ -192,7 +192,7 @@ impl LightSet {
                     .is_some_and(|t| t < t_max)
         });
         blocked_by_emitter
-            || accel.occluded(&Ray::new(
+            || accel.occluded_wide(&Ray::new(
                 Vec3A::from(origin),
                 Vec3A::from(sample.direction),
                 0.0,

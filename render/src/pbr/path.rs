@@ -250,7 +250,7 @@ fn trace(ctx: &Context, camera_ray: &Ray, sampler: &PixelSampler, s: u32, rays: 
     let mut bsdf_pdf = 0.0f32;
     for bounce in 0..settings.max_depth {
         let ray = Ray::new(Vec3A::from(origin), Vec3A::from(dir), 0.0, f32::INFINITY);
-        let hit = ctx.accel.closest(&ray);
+        let hit = ctx.accel.closest_wide(&ray);
         *rays += 1;
         let t_surface = hit.map_or(f32::INFINITY, |h| h.t);
         if let Some(e) = ctx.lights.hit(origin, dir, t_surface) {
@@ -327,10 +327,44 @@ fn trace(ctx: &Context, camera_ray: &Ray, sampler: &PixelSampler, s: u32, rays: 
             }
             throughput /= keep;
         }
+        if bounce + 2 >= settings.max_depth {
+            // The last segment only adds the light it reaches directly: an emitter or the
+            // environment, unless something is in the way (cheaper than a closest hit).
+            return radiance + throughput * last_segment(ctx, surface.origin, next, bsdf_pdf, rays);
+        }
         origin = surface.origin;
         dir = next;
     }
     radiance
+}
+
+/// The MIS-weighted light that the ray from `origin` along unit `dir` (drawn by the BSDF with
+/// density `bsdf_pdf`) finds directly: the nearest emitter if no surface is before it, else
+/// the environment if no surface is in the way. The same as tracing the closest hit and
+/// reading its emission.
+fn last_segment(ctx: &Context, origin: Vec3, dir: Vec3, bsdf_pdf: f32, rays: &mut u64) -> Vec3 {
+    let lights = ctx.lights;
+    let (reach, light, light_pdf) = match lights.hit(origin, dir, f32::INFINITY) {
+        Some(e) => {
+            if e.radiance == Vec3::ZERO {
+                return Vec3::ZERO;
+            }
+            let pdf = lights.emitter_pdf(e.emitter, origin, origin + dir * e.t);
+            (e.t, e.radiance, pdf)
+        }
+        None if lights.environment.is_some() => (
+            f32::INFINITY,
+            lights.environment_radiance(dir),
+            lights.environment_pdf(dir),
+        ),
+        None => return Vec3::ZERO,
+    };
+    *rays += 1;
+    let ray = Ray::new(Vec3A::from(origin), Vec3A::from(dir), 0.0, reach);
+    if ctx.accel.occluded_wide(&ray) {
+        return Vec3::ZERO;
+    }
+    light * power_heuristic(bsdf_pdf, light_pdf)
 }
 
 /// The surface model of `instance` at `hit`.

@@ -9,7 +9,7 @@
 //! elementary interval of area `2^-m`), and each dimension alone is stratified in `2^m`
 //! intervals: the scramble preserves both, as Owen scrambling does.
 
-use crate::compose::rng::hash;
+use crate::compose::rng::mix64;
 
 /// Bits of a Sobol coordinate.
 pub const BITS: usize = 32;
@@ -114,11 +114,17 @@ impl PixelSampler {
     /// Sample `index` of dimension group `group` (four dimensions, each in `[0, 1)`).
     pub fn get4(&self, index: u32, group: u32) -> [f32; 4] {
         let t = tables();
-        let h = hash(&[self.key, u64::from(group)]);
+        // The group's seeds: the shuffle's from one mix of (key, group), the four scrambles'
+        // from the halves of two further mixes of it.
+        let h = mix64(self.key ^ (u64::from(group) + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+        let (a, b) = (
+            mix64(h ^ 0xD1B5_4A32_D192_ED03),
+            mix64(h ^ 0xAEF1_7502_108E_F2D9),
+        );
+        let seeds = [a as u32, (a >> 32) as u32, b as u32, (b >> 32) as u32];
         let shuffled = owen_scramble(index, h as u32);
         std::array::from_fn(|d| {
-            let seed = hash(&[h, d as u64 + 1]) as u32;
-            let x = owen_scramble(sobol_fast(shuffled, &t.0[d]), seed);
+            let x = owen_scramble(sobol_fast(shuffled, &t.0[d]), seeds[d]);
             // The top 24 bits, so the f32 is exact and below 1.
             (x >> 8) as f32 * (1.0 / 16_777_216.0)
         })

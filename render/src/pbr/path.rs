@@ -24,7 +24,7 @@ use scenes::{Error, Result};
 use super::light_set::LightSet;
 use super::principled::MetallicRoughness;
 use super::sobol::PixelSampler;
-use crate::accel::SceneAccel;
+use crate::accel::{Hit, LANES, PACKET_COLS, PACKET_ROWS, RayPacket, SceneAccel, ScreenBins};
 use crate::compose::rng::hash;
 use crate::gbuffer::{SurfaceGeometry, surface_at};
 use crate::scene::{ShadingInstance, View};
@@ -169,33 +169,56 @@ pub fn render_view_counted(
     }
     let spp = settings.samples_per_pixel;
     let scale = settings.exposure / spp as f32;
+    let bins = ScreenBins::new(accel, camera);
+    // Pixels go in blocks of PACKET_COLS x PACKET_ROWS: the block's camera rays of one sample
+    // index are one packet through the screen tiles' candidate lists; the rest of each path
+    // goes alone.
     let stats = out
-        .par_chunks_mut(w as usize)
+        .par_chunks_mut((w * PACKET_ROWS) as usize)
         .enumerate()
-        .map(|(v, row)| {
+        .map(|(band, rows)| {
+            let v0 = band as u32 * PACKET_ROWS;
+            let band_rows = (rows.len() / w as usize) as u32;
             let mut rays = 0u64;
-            for (u, px) in row.iter_mut().enumerate() {
-                let i = v as u64 * u64::from(w) + u as u64;
-                let sampler = PixelSampler::new(hash(&[seed, i]));
-                let mut sum = Vec3::ZERO;
-                for s in 0..spp {
-                    let jitter = sampler.get4(s, 0);
-                    let ray = camera.ray(
-                        &c2w,
-                        u as f64 + f64::from(jitter[0]) - 0.5,
-                        v as f64 + f64::from(jitter[1]) - 0.5,
-                    );
-                    let radiance = trace(&ctx, &ray, &sampler, s, &mut rays);
-                    // A non-finite sample (a degenerate triangle's normal) would spoil the
-                    // pixel; it is dropped.
-                    if radiance.is_finite() {
-                        sum += radiance;
+            for u0 in (0..w).step_by(PACKET_COLS as usize) {
+                let mut pixels = Vec::with_capacity(LANES);
+                for dv in 0..band_rows {
+                    for du in 0..PACKET_COLS.min(w - u0) {
+                        let (u, v) = (u0 + du, v0 + dv);
+                        let i = u64::from(v) * u64::from(w) + u64::from(u);
+                        pixels.push((u, v, PixelSampler::new(hash(&[seed, i])), Vec3::ZERO));
                     }
                 }
-                *px = sum * scale;
+                let mut camera_rays = Vec::with_capacity(LANES);
+                for s in 0..spp {
+                    camera_rays.clear();
+                    for (u, v, sampler, _) in &pixels {
+                        let jitter = sampler.get4(s, 0);
+                        camera_rays.push(camera.ray(
+                            &c2w,
+                            f64::from(*u) + f64::from(jitter[0]) - 0.5,
+                            f64::from(*v) + f64::from(jitter[1]) - 0.5,
+                        ));
+                    }
+                    let hits = bins.closest_packet(accel, u0, v0, &RayPacket::new(&camera_rays));
+                    rays += camera_rays.len() as u64;
+                    for ((_, _, sampler, sum), (ray, hit)) in
+                        pixels.iter_mut().zip(camera_rays.iter().zip(hits))
+                    {
+                        let radiance = trace(&ctx, ray, hit, sampler, s, &mut rays);
+                        // A non-finite sample (a degenerate triangle's normal) would spoil
+                        // the pixel; it is dropped.
+                        if radiance.is_finite() {
+                            *sum += radiance;
+                        }
+                    }
+                }
+                for (u, v, _, sum) in &pixels {
+                    rows[((v - v0) * w + u) as usize] = *sum * scale;
+                }
             }
             PathStats {
-                paths: row.len() as u64 * u64::from(spp),
+                paths: rows.len() as u64 * u64::from(spp),
                 rays,
             }
         })
@@ -238,21 +261,34 @@ impl Frame {
     }
 }
 
-/// The radiance one path from the camera ray `camera_ray` carries back (before exposure).
-/// `rays` counts the BVH queries.
-fn trace(ctx: &Context, camera_ray: &Ray, sampler: &PixelSampler, s: u32, rays: &mut u64) -> Vec3 {
+/// The radiance one path from the camera ray `camera_ray`, whose closest hit is `camera_hit`,
+/// carries back (before exposure). `rays` counts the BVH queries.
+fn trace(
+    ctx: &Context,
+    camera_ray: &Ray,
+    camera_hit: Option<Hit>,
+    sampler: &PixelSampler,
+    s: u32,
+    rays: &mut u64,
+) -> Vec3 {
     let settings = ctx.settings;
     let mut radiance = Vec3::ZERO;
     let mut throughput = Vec3::ONE;
     let mut origin = Vec3::from(camera_ray.origin);
-    let mut dir = Vec3::from(camera_ray.direction).normalize_or_zero();
+    let camera_dir = Vec3::from(camera_ray.direction);
+    let mut dir = camera_dir.normalize_or_zero();
     // The density the previous vertex's BSDF drew `dir` with (MIS against light sampling).
     let mut bsdf_pdf = 0.0f32;
     for bounce in 0..settings.max_depth {
-        let ray = Ray::new(Vec3A::from(origin), Vec3A::from(dir), 0.0, f32::INFINITY);
-        let hit = ctx.accel.closest_wide(&ray);
-        *rays += 1;
-        let t_surface = hit.map_or(f32::INFINITY, |h| h.t);
+        // The camera ray is traced already, with its z = 1 direction (its `t` is z-depth).
+        let (ray, hit, t_scale) = if bounce == 0 {
+            (*camera_ray, camera_hit, camera_dir.length())
+        } else {
+            let ray = Ray::new(Vec3A::from(origin), Vec3A::from(dir), 0.0, f32::INFINITY);
+            *rays += 1;
+            (ray, ctx.accel.closest_wide(&ray), 1.0)
+        };
+        let t_surface = hit.map_or(f32::INFINITY, |h| h.t * t_scale);
         if let Some(e) = ctx.lights.hit(origin, dir, t_surface) {
             let weight = if bounce == 0 {
                 1.0

@@ -162,6 +162,7 @@ impl Quads {
             colors: None,
             triangles: self.triangles,
             texture: Some(texture),
+            surface: None,
         }
     }
 }

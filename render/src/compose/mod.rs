@@ -77,14 +77,18 @@ impl<'a> Composer<'a> {
         let mut metallic_rng = scene_rng(rng::purpose::METALLIC);
         let objects: Vec<PlacedObject> = placed
             .into_iter()
-            .map(|(model, pose)| PlacedObject {
-                model,
-                pose,
-                annotated: self.library.models[model].is_target,
-                material: materials::Material {
+            .map(|(model, pose)| {
+                let drawn = materials::Material {
                     metallic: materials::metallic(&preset.materials, &mut metallic_rng),
                     ..materials::sample(&preset.materials, &mut material_rng)
-                },
+                };
+                let file = &self.library.models[model].object.mesh.surface;
+                PlacedObject {
+                    model,
+                    pose,
+                    annotated: self.library.models[model].is_target,
+                    material: materials::with_file_surface(&preset.materials, drawn, file),
+                }
             })
             .collect();
         let surfaces =

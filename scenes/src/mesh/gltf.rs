@@ -152,6 +152,13 @@ impl<'a> Accumulator<'a> {
         let factor = pbr.base_color_factor();
         let factor_rgb = [factor[0], factor[1], factor[2]].map(linear_to_srgb_byte);
         self.any_factor |= material.index().is_some();
+        // A mesh has one set of surface factors: the first material's.
+        if self.mesh.surface.is_none() && material.index().is_some() {
+            self.mesh.surface = Some(super::SurfaceFactors {
+                metallic: pbr.metallic_factor().clamp(0.0, 1.0),
+                roughness: pbr.roughness_factor().clamp(0.0, 1.0),
+            });
+        }
         self.factor_colors
             .extend(std::iter::repeat_n(factor_rgb, n));
         if let Some(info) = tex_info {

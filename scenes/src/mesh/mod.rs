@@ -54,6 +54,31 @@ pub struct Mesh {
     /// Counter-clockwise triangles (outward normal by the right-hand rule).
     pub triangles: Vec<[u32; 3]>,
     pub texture: Option<Arc<Texture>>,
+    /// The file's own surface parameters, where it has them (glTF's metallic and roughness
+    /// factors, an MTL's `Ns`); a physically based renderer may use them instead of drawing
+    /// its own.
+    pub surface: Option<SurfaceFactors>,
+}
+
+/// A mesh file's metallic-roughness parameters, each in `[0, 1]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SurfaceFactors {
+    pub metallic: f32,
+    /// Perceptual roughness (the GGX width is its square).
+    pub roughness: f32,
+}
+
+impl SurfaceFactors {
+    /// The roughness of a Phong exponent `ns` (an MTL's `Ns`): the GGX width
+    /// `alpha = sqrt(2 / (ns + 2))` whose lobe matches the Phong lobe's (Walter et al. 2007),
+    /// as perceptual roughness `sqrt(alpha)`; metallic 0.
+    pub fn from_phong_exponent(ns: f32) -> SurfaceFactors {
+        let ns = if ns.is_finite() { ns.max(0.0) } else { 0.0 };
+        SurfaceFactors {
+            metallic: 0.0,
+            roughness: (2.0 / (ns + 2.0)).sqrt().sqrt().clamp(0.0, 1.0),
+        }
+    }
 }
 
 /// Axis-aligned bounding box.

@@ -195,6 +195,12 @@ pub fn load(path: &Path, options: &LoadOptions) -> Result<Mesh> {
     if has_vertex_colors || mesh.texture.is_none() {
         mesh.colors = fallback_colors(&models, &materials, &vertex_colors);
     }
+    // The first material with a Phong exponent gives the roughness (a mesh has one).
+    mesh.surface = models
+        .iter()
+        .filter_map(|m| materials.get(m.mesh.material_id?)?.shininess)
+        .next()
+        .map(super::SurfaceFactors::from_phong_exponent);
     Ok(mesh)
 }
 

@@ -222,6 +222,7 @@ pub fn load(path: &Path, options: &LoadOptions) -> Result<Mesh> {
         }),
         triangles,
         texture: None,
+        surface: None,
     };
     if let Some(i) = mesh.positions.iter().position(|p| !p.is_finite()) {
         return Err(Error::format(

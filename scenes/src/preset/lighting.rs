@@ -110,6 +110,10 @@ pub struct Materials {
     /// glTF metallic, in [0, 1] (0 = dielectric, 1 = metal); only the path tracer reads it.
     /// It is drawn from its own stream, so adding it changes no other draw.
     pub metallic: Range<f64>,
+    /// Use the mesh file's own metallic and roughness where it has them (glTF's factors, an
+    /// MTL's `Ns`), with glTF's specular level (0.5), instead of the drawn values (which are
+    /// still drawn, so the other draws keep their values).
+    pub from_file: bool,
     /// Each colour channel of the texture or vertex colour is scaled by a factor uniform in
     /// `1 ± colour_jitter`, in [0, 1].
     pub colour_jitter: f64,
@@ -124,6 +128,7 @@ impl Default for Materials {
             specular: Range::new(0.0, 0.5),
             roughness: Range::new(0.3, 1.0),
             metallic: Range::new(0.0, 0.0),
+            from_file: false,
             colour_jitter: 0.05,
             brightness_jitter: 0.1,
         }

@@ -186,6 +186,7 @@ impl Builder {
             colors: None,
             triangles: self.triangles,
             texture: Some(Arc::new(texture)),
+            surface: None,
         }
     }
 }

@@ -102,6 +102,14 @@ fn check_gltf_quad(m: &Mesh) {
     let t = m.texture.as_ref().expect("texture");
     // UV (0.25, 0.75): bottom-left quadrant of the image, blue.
     assert_eq!(t.sample_nearest(uvs[0]), [0, 0, 255]);
+    // The material gives no factors: glTF's defaults, metallic 1 and roughness 1.
+    assert_eq!(
+        m.surface,
+        Some(scenes::mesh::SurfaceFactors {
+            metallic: 1.0,
+            roughness: 1.0
+        })
+    );
 }
 
 #[test]

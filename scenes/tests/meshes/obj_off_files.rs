@@ -41,6 +41,22 @@ fn obj_groups_merge_and_v_is_flipped() {
         .unwrap();
     assert_eq!(t.sample_nearest(uvs[j]), [0, 255, 0]);
     assert!(m.colors.is_none(), "textured: no fallback colours");
+    assert_eq!(m.surface, None, "no Ns: no file roughness");
+}
+
+#[test]
+fn an_mtl_phong_exponent_gives_the_mesh_a_roughness() {
+    let dir = tempfile::tempdir().unwrap();
+    write(dir.path(), "m.mtl", "newmtl a\nKd 1 0 0\nNs 98\n");
+    let obj = write(
+        dir.path(),
+        "t.obj",
+        "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl a\nf 1 2 3\n",
+    );
+    let s = load(&obj).unwrap().surface.expect("a surface from Ns");
+    // alpha = sqrt(2 / (98 + 2)), roughness = sqrt(alpha).
+    assert!((s.roughness - 0.02f32.sqrt().sqrt()).abs() < 1e-6, "{s:?}");
+    assert_eq!(s.metallic, 0.0);
 }
 
 #[test]

@@ -58,6 +58,7 @@ fn random_mesh(seed: u64, with_texture: bool) -> Mesh {
         colors: Some(colors),
         triangles,
         texture,
+        surface: None,
     }
 }
 

@@ -88,36 +88,20 @@ fn point_light(p: Vec3, intensity: f32) -> Light {
     }
 }
 
-/// Meshes placed by model-to-world transforms with materials.
-struct Scene {
-    meshes: Vec<Mesh>,
-    placed: Vec<(usize, Affine3A, Material)>,
+type Scene = common::PlacedScene;
+
+/// Shades `view` of `scene`: its G-buffer and linear RGB.
+trait Shade {
+    fn render(&self, view: &View, s: &ShadeSettings, seed: u64) -> (GBuffer, Vec<Vec3>);
 }
 
-impl Scene {
+impl Shade for Scene {
     fn render(&self, view: &View, s: &ShadeSettings, seed: u64) -> (GBuffer, Vec<Vec3>) {
-        let blases: Vec<Blas> = self.meshes.iter().map(Blas::build).collect();
-        let instances = self
-            .placed
-            .iter()
-            .map(|&(blas, model_to_world, _)| Instance {
-                blas,
-                model_to_world,
-            })
-            .collect();
-        let accel = SceneAccel::build(blases.iter().collect(), instances);
-        let shading: Vec<ShadingInstance> = self
-            .placed
-            .iter()
-            .map(|&(m, model_to_world, material)| ShadingInstance {
-                mesh: &self.meshes[m],
-                model_to_world,
-                material,
-            })
-            .collect();
-        let g = GBuffer::trace(&accel, &view.camera);
-        let rgb = shade_view(&accel, &shading, view, &g, s, seed).unwrap();
-        (g, rgb)
+        self.with_accel(|accel, shading| {
+            let g = GBuffer::trace(accel, &view.camera);
+            let rgb = shade_view(accel, shading, view, &g, s, seed).unwrap();
+            (g, rgb)
+        })
     }
 }
 

@@ -154,20 +154,7 @@ impl EnvironmentMap {
 
     /// Reads the first RGB(A) layer of an OpenEXR file as linear radiance (alpha ignored).
     pub fn read_exr(path: &Path) -> Result<EnvironmentMap> {
-        let meta = exr::meta::MetaData::read_from_file(path, false)
-            .map_err(|e| Error::format(path, "EXR header", e.to_string()))?;
-        let header = meta
-            .headers
-            .first()
-            .ok_or_else(|| Error::format(path, "EXR header", "no layer; expected one"))?;
-        let (w, h) = (header.layer_size.x(), header.layer_size.y());
-        if w == 0 || h == 0 || w > MAX_MAP_SIDE || h > MAX_MAP_SIDE {
-            return Err(Error::format(
-                path,
-                "EXR layer size",
-                format!("{w}x{h}; expected sides of 1 to {MAX_MAP_SIDE} pixels"),
-            ));
-        }
+        let (w, h) = scenes::bop::exr_file::layer_size(path, MAX_MAP_SIDE)?;
         let image = exr::prelude::read_first_rgba_layer_from_file(
             path,
             |size, _| (size.width(), vec![Vec3::ZERO; size.width() * size.height()]),

@@ -13,23 +13,7 @@ use crate::error::{Error, Result as SceneResult};
 pub fn write_depth_exr(path: &Path, depth_mm: &DepthMm) -> SceneResult<()> {
     let (w, h) = depth_mm.dimensions();
     let channel = AnyChannel::new("Z", FlatSamples::F32(depth_mm.as_raw().clone()));
-    let layer = Layer::new(
-        (w as usize, h as usize),
-        LayerAttributes::named("depth_mm"),
-        // Blocks in increasing order: the parallel compressor's default order is whichever
-        // block finishes first, and the same frame must give the same bytes.
-        Encoding {
-            line_order: LineOrder::Increasing,
-            ..Encoding::FAST_LOSSLESS
-        },
-        AnyChannels::sort(SmallVec::from_vec(vec![channel])),
-    );
-    let mut bytes = Vec::new();
-    Image::from_layer(layer)
-        .write()
-        .to_buffered(std::io::Cursor::new(&mut bytes))
-        .map_err(|e| Error::format(path, "EXR encoding", e.to_string()))?;
-    crate::io::write_atomic(path, &bytes)
+    super::exr_file::write_layer(path, (w as usize, h as usize), "depth_mm", vec![channel])
 }
 
 /// Reads a depth EXR written by [`write_depth_exr`] (or any EXR whose first layer has a `Z`

@@ -19,46 +19,18 @@ pub fn write_rgb_linear_exr(path: &Path, rgb: &Rgb32FImage) -> SceneResult<()> {
         let samples: Vec<f32> = rgb.as_raw().iter().skip(c).step_by(3).copied().collect();
         AnyChannel::new(name, FlatSamples::F32(samples))
     };
-    let layer = Layer::new(
+    super::exr_file::write_layer(
+        path,
         (w as usize, h as usize),
-        LayerAttributes::named("rgb_linear"),
-        // Blocks in increasing order: the parallel compressor's default order is whichever
-        // block finishes first, and the same frame must give the same bytes.
-        Encoding {
-            line_order: LineOrder::Increasing,
-            ..Encoding::FAST_LOSSLESS
-        },
-        AnyChannels::sort(SmallVec::from_vec(vec![
-            channel(0, "R"),
-            channel(1, "G"),
-            channel(2, "B"),
-        ])),
-    );
-    let mut bytes = Vec::new();
-    Image::from_layer(layer)
-        .write()
-        .to_buffered(std::io::Cursor::new(&mut bytes))
-        .map_err(|e| Error::format(path, "EXR encoding", e.to_string()))?;
-    crate::io::write_atomic(path, &bytes)
+        "rgb_linear",
+        vec![channel(0, "R"), channel(1, "G"), channel(2, "B")],
+    )
 }
 
 /// Reads the `R`, `G`, `B` channels (f32 or f16) of an EXR's first layer, such as one that
 /// [`write_rgb_linear_exr`] wrote. Sides above [`MAX_SIDE`] are refused before reading.
 pub fn read_rgb_linear_exr(path: &Path) -> SceneResult<Rgb32FImage> {
-    let meta = exr::meta::MetaData::read_from_file(path, false)
-        .map_err(|e| Error::format(path, "EXR header", e.to_string()))?;
-    let header = meta
-        .headers
-        .first()
-        .ok_or_else(|| Error::format(path, "EXR header", "no layer; expected one"))?;
-    let (w, h) = (header.layer_size.x(), header.layer_size.y());
-    if w == 0 || h == 0 || w > MAX_SIDE || h > MAX_SIDE {
-        return Err(Error::format(
-            path,
-            "EXR layer size",
-            format!("{w}x{h}; expected sides of 1 to {MAX_SIDE} pixels"),
-        ));
-    }
+    super::exr_file::layer_size(path, MAX_SIDE)?;
     let image = read_first_flat_layer_from_file(path)
         .map_err(|e| Error::format(path, "EXR", e.to_string()))?;
     let layer = image.layer_data;

@@ -18,6 +18,7 @@
 
 pub mod camera;
 pub mod exr_depth;
+pub mod exr_file;
 pub mod exr_rgb;
 pub mod gt;
 pub mod gt_info;

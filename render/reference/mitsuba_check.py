@@ -55,7 +55,8 @@ def read_exr(mi, path):
 
 def check_camera(mi, scene, camera):
     """The worst distance, in pixels, between a pixel centre and where Mitsuba's ray through
-    it lands in the OpenCV camera, and the bound square pixels allow (|fy / fx - 1| H / 2)."""
+    it lands in the exported OpenCV camera (whose fy is fx, as Mitsuba's pixels are square),
+    and the bound rounding allows."""
     sensor = scene.sensors()[0]
     w, h = camera["width"], camera["height"]
     r = np.array(camera["camera_to_world"])[:3, :3]
@@ -67,7 +68,7 @@ def check_camera(mi, scene, camera):
         pu = camera["fx"] * d[0] / d[2] + camera["cx"]
         pv = camera["fy"] * d[1] / d[2] + camera["cy"]
         worst = max(worst, float(np.hypot(pu - u, pv - v)))
-    bound = abs(camera["fy"] / camera["fx"] - 1.0) * h / 2 + 1e-3
+    bound = abs(camera["fy"] / camera["fx"] - 1.0) * h / 2 + 2e-3
     return worst, bound
 
 

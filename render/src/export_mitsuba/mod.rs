@@ -12,15 +12,16 @@
 //! - `textures/NNN.png`: base-colour textures, read with nearest-texel lookups as pam does.
 //! - `frame.json`: what each instance is (object id and name, or a room surface).
 //! - with a render sample count: `pam.exr`, pam's own linear radiance of the frame (the
-//!   `rgb_linear` EXR of a dataset run), `instance.png` (16-bit instance index + 1 per pixel,
-//!   0 where the centre ray hits nothing) and the render's wall time in `frame.json`.
+//!   `rgb_linear` EXR of a dataset run where `fx = fy`), `instance.png` (16-bit instance index
+//!   + 1 per pixel, 0 where the centre ray hits nothing) and the render's wall time in
+//!   `frame.json`.
 //!
 //! What does not map exactly (see `docs/render.md`): Mitsuba's `principled` BSDF is Disney's
 //! (retro-reflective diffuse, exact dielectric Fresnel) where pam's is glTF's (Lambert, Schlick),
 //! so only materials with `specular = 0` and `metallic = 0`, written as `diffuse`, are the same
 //! surface in both; vertex colours are interpolated in linear RGB by Mitsuba and in sRGB bytes
-//! by pam; Mitsuba has square pixels, so `fy` is taken equal to `fx`; a tint other than 1 is
-//! baked into an 8-bit texture.
+//! by pam; Mitsuba has square pixels, so the frame is exported and rendered by pam with `fy`
+//! equal to `fx`; a tint other than 1 is baked into an 8-bit texture.
 
 mod ply;
 mod xml;
@@ -88,6 +89,7 @@ pub fn export_mitsuba(cfg: &ExportConfig) -> Result<ExportSummary> {
                     layout.views.len().saturating_sub(1)
                 ))
             })?;
+            let view = &square_pixels(view);
             let instances = write_instances(&cfg.out, prepared)?;
             let lights = LightSet::from_view(&view.lights, view.ambient);
             let text = xml::scene_xml(&cfg.preset, view, &lights, &instances, cfg.mitsuba_spp);
@@ -119,6 +121,17 @@ pub fn export_mitsuba(cfg: &ExportConfig) -> Result<ExportSummary> {
             })
         },
     )
+}
+
+/// `view` with `fy` set to `fx`: Mitsuba's pixels are square, so the exported camera and pam's
+/// render of it both use this one, and their silhouettes agree to the sub-pixel.
+fn square_pixels(view: &View) -> View {
+    let mut k = view.camera.intrinsics;
+    k.fy = k.fx;
+    View {
+        camera: crate::camera::Camera::new(k, view.camera.world_to_camera),
+        ..view.clone()
+    }
 }
 
 /// Sets every material of `preset` Lambertian: objects' and the room's specular level and

@@ -12,9 +12,9 @@
 //! - `textures/NNN.png`: base-colour textures, read with nearest-texel lookups as pam does.
 //! - `frame.json`: what each instance is (object id and name, or a room surface).
 //! - with a render sample count: `pam.exr`, pam's own linear radiance of the frame (the
-//!   `rgb_linear` EXR of a dataset run where `fx = fy`), `instance.png` (16-bit instance index
-//!   + 1 per pixel, 0 where the centre ray hits nothing) and the render's wall time in
-//!   `frame.json`.
+//!   `rgb_linear` EXR of a dataset run where `fx = fy`), `instance.png` (16 bits a pixel: the
+//!   instance index plus one, 0 where the centre ray hits nothing) and the render's wall time
+//!   in `frame.json`.
 //!
 //! What does not map exactly (see `docs/render.md`): Mitsuba's `principled` BSDF is Disney's
 //! (retro-reflective diffuse, exact dielectric Fresnel) where pam's is glTF's (Lambert, Schlick),

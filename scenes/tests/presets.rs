@@ -369,6 +369,27 @@ fn every_validation_rule_has_a_failing_case() {
         ("lighting.ambient", "[0, 1]", |p| {
             p.lighting.ambient = Range::new(0.0, 2.0)
         }),
+        ("lighting.ceiling.size_mm", "min > 0", |p| {
+            p.lighting.ceiling = Some(scenes::preset::CeilingLight {
+                size_mm: Range::new(0.0, 100.0),
+                ..Default::default()
+            })
+        }),
+        ("lighting.ceiling.intensity", "finite", |p| {
+            p.lighting.ceiling = Some(scenes::preset::CeilingLight {
+                intensity: Range::new(1.0, f64::NAN),
+                ..Default::default()
+            })
+        }),
+        ("materials.metallic", "[0, 1]", |p| {
+            p.materials.metallic = Range::new(0.0, 1.5)
+        }),
+        ("scene.surface_specular", "[0, 1]", |p| {
+            p.scene.surface_specular = Some(Range::new(-0.5, 0.5))
+        }),
+        ("scene.surface_roughness", "[0, 1]", |p| {
+            p.scene.surface_roughness = Some(Range::new(0.5, 2.0))
+        }),
         ("materials.specular", "min <= max", |p| {
             p.materials.specular = Range::new(0.9, 0.1)
         }),
@@ -396,6 +417,8 @@ fn every_validation_rule_has_a_failing_case() {
         ("render.visib_delta_mm", ">= 0", |p| {
             p.render.visib_delta_mm = -15.0
         }),
+        ("render.max_depth", "at least 1", |p| p.render.max_depth = 0),
+        ("render.max_depth", "at most 64", |p| p.render.max_depth = 65),
         ("render.image_size_px[0]", "at least 1", |p| {
             p.render.image_size_px = Some([0, 480])
         }),

@@ -16,7 +16,7 @@ use scenes::bop::images::quantize_depth;
 use scenes::bop::{DepthMm, GtEntry, GtInfo};
 use scenes::preset::{Render, Visibility};
 
-use crate::accel::{LANES, PACKET_COLS, PACKET_ROWS, RayPacket, SceneAccel};
+use crate::accel::{LANES, PACKET_ROWS, RayPacket, SceneAccel, band_blocks};
 use crate::camera::Camera;
 use crate::gbuffer::GBuffer;
 
@@ -206,25 +206,24 @@ impl Silhouette {
             .for_each(|(band, out)| {
                 let vb = v0 + (PACKET_ROWS as usize * band) as i64;
                 let band_rows = out.len() / cols;
-                for cu in (0..cols).step_by(PACKET_COLS as usize) {
+                // Blocks in the box's own pixel coordinates.
+                for (_, block) in band_blocks(cols as u32, 0, band_rows as u32) {
                     let mut any = Packet::default();
                     let mut closest = Packet::default();
-                    for dv in 0..band_rows {
-                        for du in 0..(PACKET_COLS as usize).min(cols - cu) {
-                            let (u, v) = (u0 + (cu + du) as i64, vb + dv as i64);
-                            let k = dv * cols + cu + du;
-                            let in_image = u >= 0 && v >= 0 && u < w && v < h;
-                            let g = in_image.then(|| gbuffer.index(u as u32, v as u32));
-                            if let Some(g) = g.filter(|&g| gbuffer.instance[g] as usize == instance)
-                            {
-                                out[k] = gbuffer.depth_mm[g];
+                    for (cu, dv) in block {
+                        let (cu, dv) = (cu as usize, dv as usize);
+                        let (u, v) = (u0 + cu as i64, vb + dv as i64);
+                        let k = dv * cols + cu;
+                        let in_image = u >= 0 && v >= 0 && u < w && v < h;
+                        let g = in_image.then(|| gbuffer.index(u as u32, v as u32));
+                        if let Some(g) = g.filter(|&g| gbuffer.instance[g] as usize == instance) {
+                            out[k] = gbuffer.depth_mm[g];
+                        } else {
+                            let ray = camera.ray(&c2w, u as f64, v as f64);
+                            if with_depth && in_image {
+                                closest.push(k, ray);
                             } else {
-                                let ray = camera.ray(&c2w, u as f64, v as f64);
-                                if with_depth && in_image {
-                                    closest.push(k, ray);
-                                } else {
-                                    any.push(k, ray);
-                                }
+                                any.push(k, ray);
                             }
                         }
                     }

@@ -6,7 +6,7 @@
 use glam::Vec3;
 use rayon::prelude::*;
 
-use crate::accel::{Hit, LANES, PACKET_COLS, PACKET_ROWS, RayPacket, SceneAccel, ScreenBins};
+use crate::accel::{Hit, LANES, PACKET_ROWS, RayPacket, SceneAccel, ScreenBins, band_blocks};
 use crate::camera::Camera;
 
 /// Instance id of pixels that hit nothing.
@@ -39,15 +39,12 @@ impl GBuffer {
             .for_each(|(band, rows)| {
                 let v0 = band as u32 * PACKET_ROWS;
                 let rows_here = (rows.len() / w.max(1) as usize) as u32;
-                for u0 in (0..w).step_by(PACKET_COLS as usize) {
+                for (u0, block) in band_blocks(w, v0, rows_here) {
                     let mut pixels = [(0u32, 0u32); LANES];
                     let mut rays = Vec::with_capacity(LANES);
-                    for dv in 0..rows_here {
-                        for du in 0..PACKET_COLS.min(w - u0) {
-                            let (u, v) = (u0 + du, v0 + dv);
-                            pixels[rays.len()] = (u, v);
-                            rays.push(camera.ray(&c2w, u as f64, v as f64));
-                        }
+                    for (u, v) in block {
+                        pixels[rays.len()] = (u, v);
+                        rays.push(camera.ray(&c2w, u as f64, v as f64));
                     }
                     let found = bins.closest_packet(accel, u0, v0, &RayPacket::new(&rays));
                     for (&(u, v), hit) in pixels.iter().zip(found).take(rays.len()) {

@@ -102,3 +102,19 @@ pub struct ShadingInstance<'a> {
     pub model_to_world: Affine3A,
     pub material: Material,
 }
+
+/// That `instances` describe the instances of `accel` one for one, as every shader needs.
+pub fn check_shading_instances(
+    instances: &[ShadingInstance],
+    accel: &crate::accel::SceneAccel,
+) -> scenes::Result<()> {
+    if instances.len() == accel.instances().len() {
+        Ok(())
+    } else {
+        Err(scenes::Error::Invalid(format!(
+            "{} shading instances for a scene of {} instances",
+            instances.len(),
+            accel.instances().len()
+        )))
+    }
+}

@@ -418,7 +418,9 @@ fn every_validation_rule_has_a_failing_case() {
             p.render.visib_delta_mm = -15.0
         }),
         ("render.max_depth", "at least 1", |p| p.render.max_depth = 0),
-        ("render.max_depth", "at most 64", |p| p.render.max_depth = 65),
+        ("render.max_depth", "at most 64", |p| {
+            p.render.max_depth = 65
+        }),
         ("render.image_size_px[0]", "at least 1", |p| {
             p.render.image_size_px = Some([0, 480])
         }),

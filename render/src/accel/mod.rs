@@ -11,6 +11,6 @@ mod screen_bins;
 mod tlas;
 
 pub use blas::{Blas, LocalHit};
-pub use packet::{LANES, PACKET_COLS, PACKET_ROWS, RayPacket};
+pub use packet::{LANES, PACKET_COLS, PACKET_ROWS, RayPacket, band_blocks};
 pub use screen_bins::ScreenBins;
 pub use tlas::{Hit, Instance, SceneAccel};

@@ -24,6 +24,21 @@ pub const PACKET_ROWS: u32 = 2;
 /// Rays per packet.
 pub const LANES: usize = (PACKET_COLS * PACKET_ROWS) as usize;
 
+/// The pixel blocks of one band of `band_rows` image rows from row `v0` of an image `width`
+/// wide: per block its first column and its pixels `(u, v)`, row by row, at most [`LANES`]
+/// of them. Renderers that trace a block's rays as one packet walk the image this way.
+pub fn band_blocks(
+    width: u32,
+    v0: u32,
+    band_rows: u32,
+) -> impl Iterator<Item = (u32, impl Iterator<Item = (u32, u32)>)> {
+    (0..width).step_by(PACKET_COLS as usize).map(move |u0| {
+        let cols = PACKET_COLS.min(width - u0);
+        let pixels = (0..band_rows).flat_map(move |dv| (0..cols).map(move |du| (u0 + du, v0 + dv)));
+        (u0, pixels)
+    })
+}
+
 /// Deepest tree the fixed traversal stack handles; deeper BLASes trace single rays.
 pub const MAX_STACK: usize = 96;
 

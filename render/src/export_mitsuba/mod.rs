@@ -213,7 +213,7 @@ fn write_instances(out: &Path, prepared: &PreparedScene) -> Result<Vec<InstanceX
             }
             (None, Some(_)) => SurfaceColour::VertexColour,
             (None, None) => SurfaceColour::Constant(
-                (srgb8_to_linear3(crate::pbr::path::PathSettings::default().flat_colour) * tint)
+                (srgb8_to_linear3(PathSettings::default().flat_colour) * tint)
                     .clamp(Vec3::ZERO, Vec3::ONE),
             ),
         };

@@ -7,6 +7,7 @@ use scenes::preset::Preset;
 
 use crate::pbr::emitters::Emitter;
 use crate::pbr::light_set::LightSet;
+use crate::pbr::principled::MetallicRoughness;
 use crate::scene::{Material, View};
 
 /// Where an instance's base colour comes from.
@@ -50,24 +51,21 @@ fn colour_xml(name: &str, c: &SurfaceColour) -> String {
 /// A two-sided BSDF: `diffuse` where pam's surface is exactly Lambertian (specular and
 /// metallic 0), else `principled` with the same parameters.
 fn bsdf_xml(inst: &InstanceXml) -> String {
-    let m = &inst.material;
-    let unit = |x: f32, d: f32| if x.is_finite() { x.clamp(0.0, 1.0) } else { d };
-    let (specular, metallic, roughness) = (
-        unit(m.specular, 0.5),
-        unit(m.metallic, 0.0),
-        unit(m.roughness, 0.5),
-    );
-    let inner = if specular == 0.0 && metallic == 0.0 {
+    let m = MetallicRoughness::from_scene(Vec3::ONE, &inst.material);
+    let inner = if m.is_lambertian() {
         format!(
             "<bsdf type=\"diffuse\">{}</bsdf>",
             colour_xml("reflectance", &inst.colour)
         )
     } else {
         format!(
-            "<bsdf type=\"principled\">{}<float name=\"metallic\" value=\"{metallic}\"/>\
-             <float name=\"roughness\" value=\"{roughness}\"/><float name=\"specular\" value=\"{specular}\"/>\
+            "<bsdf type=\"principled\">{}<float name=\"metallic\" value=\"{}\"/>\
+             <float name=\"roughness\" value=\"{}\"/><float name=\"specular\" value=\"{}\"/>\
              <float name=\"spec_tint\" value=\"0\"/></bsdf>",
-            colour_xml("base_color", &inst.colour)
+            colour_xml("base_color", &inst.colour),
+            m.metallic,
+            m.roughness,
+            m.specular
         )
     };
     format!("<bsdf type=\"twosided\">{inner}</bsdf>")

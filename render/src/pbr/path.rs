@@ -24,10 +24,10 @@ use scenes::{Error, Result};
 use super::light_set::LightSet;
 use super::principled::MetallicRoughness;
 use super::sobol::PixelSampler;
-use crate::accel::{Hit, LANES, PACKET_COLS, PACKET_ROWS, RayPacket, SceneAccel, ScreenBins};
+use crate::accel::{Hit, LANES, PACKET_ROWS, RayPacket, SceneAccel, ScreenBins, band_blocks};
 use crate::compose::rng::hash;
 use crate::gbuffer::{SurfaceGeometry, surface_at};
-use crate::scene::{ShadingInstance, View};
+use crate::scene::{ShadingInstance, View, check_shading_instances};
 use crate::shade::lights::orthonormal_basis;
 use crate::shade::material::albedo;
 
@@ -147,13 +147,7 @@ pub fn render_view_counted(
     seed: u64,
 ) -> Result<(Vec<Vec3>, PathStats)> {
     settings.validate()?;
-    if instances.len() != accel.instances().len() {
-        return Err(Error::Invalid(format!(
-            "{} shading instances for a scene of {} instances",
-            instances.len(),
-            accel.instances().len()
-        )));
-    }
+    check_shading_instances(instances, accel)?;
     let ctx = Context {
         accel,
         instances,
@@ -180,15 +174,13 @@ pub fn render_view_counted(
             let v0 = band as u32 * PACKET_ROWS;
             let band_rows = (rows.len() / w as usize) as u32;
             let mut rays = 0u64;
-            for u0 in (0..w).step_by(PACKET_COLS as usize) {
-                let mut pixels = Vec::with_capacity(LANES);
-                for dv in 0..band_rows {
-                    for du in 0..PACKET_COLS.min(w - u0) {
-                        let (u, v) = (u0 + du, v0 + dv);
+            for (u0, block) in band_blocks(w, v0, band_rows) {
+                let mut pixels: Vec<_> = block
+                    .map(|(u, v)| {
                         let i = u64::from(v) * u64::from(w) + u64::from(u);
-                        pixels.push((u, v, PixelSampler::new(hash(&[seed, i])), Vec3::ZERO));
-                    }
-                }
+                        (u, v, PixelSampler::new(hash(&[seed, i])), Vec3::ZERO)
+                    })
+                    .collect();
                 let mut camera_rays = Vec::with_capacity(LANES);
                 for s in 0..spp {
                     camera_rays.clear();
@@ -235,21 +227,21 @@ fn power_heuristic(a: f32, b: f32) -> f32 {
 
 /// The local shading frame at a surface point: `z` is the shading normal turned towards the
 /// ray (the geometric normal where the shading one faces away).
-struct Frame {
+struct ShadingFrame {
     t: Vec3,
     b: Vec3,
     n: Vec3,
 }
 
-impl Frame {
-    fn new(surface: &SurfaceGeometry, towards_viewer: Vec3) -> Frame {
+impl ShadingFrame {
+    fn new(surface: &SurfaceGeometry, towards_viewer: Vec3) -> ShadingFrame {
         let n = if surface.shading.dot(towards_viewer) > 0.0 {
             surface.shading
         } else {
             surface.geometric
         };
         let (t, b) = orthonormal_basis(n);
-        Frame { t, b, n }
+        ShadingFrame { t, b, n }
     }
 
     fn to_local(&self, v: Vec3) -> Vec3 {
@@ -320,7 +312,7 @@ fn trace(
             break;
         };
         let material = material_at(instance, &hit, settings.flat_colour);
-        let frame = Frame::new(&surface, -dir);
+        let frame = ShadingFrame::new(&surface, -dir);
         let wo = frame.to_local(-dir);
         let u = sampler.get4(s, 1 + 2 * bounce);
         let u_next = sampler.get4(s, 2 + 2 * bounce);
@@ -404,31 +396,14 @@ fn last_segment(ctx: &Context, origin: Vec3, dir: Vec3, bsdf_pdf: f32, rays: &mu
 }
 
 /// The surface model of `instance` at `hit`.
-fn material_at(
-    instance: &ShadingInstance,
-    hit: &crate::accel::Hit,
-    flat: [u8; 3],
-) -> MetallicRoughness {
-    let m = &instance.material;
+fn material_at(instance: &ShadingInstance, hit: &Hit, flat: [u8; 3]) -> MetallicRoughness {
     let base = albedo(
         instance.mesh,
         hit.triangle as usize,
         hit.uv.x,
         hit.uv.y,
         flat,
-        m,
+        &instance.material,
     );
-    let unit = |x: f32, default: f32| {
-        if x.is_finite() {
-            x.clamp(0.0, 1.0)
-        } else {
-            default
-        }
-    };
-    MetallicRoughness {
-        base_colour: base.clamp(Vec3::ZERO, Vec3::ONE),
-        metallic: unit(m.metallic, 0.0),
-        roughness: unit(m.roughness, 0.5),
-        specular: unit(m.specular, 0.5),
-    }
+    MetallicRoughness::from_scene(base, &instance.material)
 }

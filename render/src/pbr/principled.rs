@@ -62,6 +62,31 @@ pub fn cosine_hemisphere(u: [f32; 2]) -> Vec3 {
 }
 
 impl MetallicRoughness {
+    /// The surface a scene material gives a point of base colour `base_colour`: each
+    /// parameter clamped to `[0, 1]`, a non-finite one replaced by its default (metallic 0,
+    /// roughness 0.5, specular 0.5).
+    pub fn from_scene(base_colour: Vec3, material: &crate::scene::Material) -> MetallicRoughness {
+        let unit = |x: f32, default: f32| {
+            if x.is_finite() {
+                x.clamp(0.0, 1.0)
+            } else {
+                default
+            }
+        };
+        MetallicRoughness {
+            base_colour: base_colour.clamp(Vec3::ZERO, Vec3::ONE),
+            metallic: unit(material.metallic, 0.0),
+            roughness: unit(material.roughness, 0.5),
+            specular: unit(material.specular, 0.5),
+        }
+    }
+
+    /// No specular layer and no metal: Fresnel is 0 at every angle and the surface is exactly
+    /// Lambertian (see [`MetallicRoughness::f90`]).
+    pub fn is_lambertian(&self) -> bool {
+        self.specular == 0.0 && self.metallic == 0.0
+    }
+
     pub fn f0(&self) -> Vec3 {
         let dielectric = 2.0 * DIELECTRIC_F0 * self.specular.clamp(0.0, 1.0);
         Vec3::splat(dielectric).lerp(self.base_colour, self.metallic.clamp(0.0, 1.0))

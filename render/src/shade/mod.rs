@@ -23,9 +23,9 @@ use obvhs::ray::Ray;
 use rayon::prelude::*;
 use scenes::{Error, Result};
 
-use crate::accel::{Hit, LANES, PACKET_COLS, PACKET_ROWS, RayPacket, SceneAccel};
+use crate::accel::{Hit, LANES, PACKET_ROWS, RayPacket, SceneAccel, band_blocks};
 use crate::gbuffer::{GBuffer, surface_at};
-use crate::scene::{ShadingInstance, View};
+use crate::scene::{ShadingInstance, View, check_shading_instances};
 use lights::{LightStrata, SurfacePoint};
 use material::Brdf;
 use sampler::{Sampler, hash3, stratified};
@@ -133,13 +133,7 @@ pub fn shade_view(
             k.height
         )));
     }
-    if instances.len() != accel.instances().len() {
-        return Err(Error::Invalid(format!(
-            "{} shading instances for a scene of {} instances",
-            instances.len(),
-            accel.instances().len()
-        )));
-    }
+    check_shading_instances(instances, accel)?;
     let ctx = Context {
         accel,
         instances,
@@ -161,12 +155,10 @@ pub fn shade_view(
             let v0 = band as u32 * PACKET_ROWS;
             let band_rows = (rows.len() / w as usize) as u32;
             let mut block = Block::default();
-            for u0 in (0..w).step_by(PACKET_COLS as usize) {
+            for (_, pixels) in band_blocks(w, v0, band_rows) {
                 block.clear();
-                for dv in 0..band_rows {
-                    for du in 0..PACKET_COLS.min(w - u0) {
-                        block.add_pixel(&ctx, gbuffer, &c2w, u0 + du, v0 + dv);
-                    }
+                for (u, v) in pixels {
+                    block.add_pixel(&ctx, gbuffer, &c2w, u, v);
                 }
                 block.trace_shadows(ctx.accel);
                 for (k, &(u, v)) in block.pixels.iter().enumerate() {

@@ -122,4 +122,11 @@ fn lambert_makes_every_surface_diffuse_and_a_missing_view_is_an_error() {
     cfg.view = 2;
     let err = export_mitsuba(&cfg).unwrap_err().to_string();
     assert!(err.contains("--view 2") && err.contains("2 views"), "{err}");
+    cfg.view = 0;
+    cfg.mitsuba_spp = 0;
+    let err = export_mitsuba(&cfg).unwrap_err().to_string();
+    assert!(
+        err.contains("--spp 0") && err.contains("at least 1"),
+        "{err}"
+    );
 }

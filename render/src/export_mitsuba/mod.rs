@@ -71,6 +71,12 @@ pub struct ExportSummary {
 /// Writes the frame (see the module docs).
 pub fn export_mitsuba(cfg: &ExportConfig) -> Result<ExportSummary> {
     cfg.preset.validate()?;
+    if cfg.mitsuba_spp == 0 || cfg.render_spp == Some(0) {
+        return Err(Error::Invalid(format!(
+            "export-mitsuba: --spp {} --render-spp {:?}; expected at least 1 sample per pixel",
+            cfg.mitsuba_spp, cfg.render_spp
+        )));
+    }
     for sub in ["meshes", "textures"] {
         let d = cfg.out.join(sub);
         std::fs::create_dir_all(&d).map_err(|e| Error::io(&d, e))?;

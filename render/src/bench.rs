@@ -230,11 +230,13 @@ fn path_trace(
     settings: &PathSettings,
 ) -> Result<Traced> {
     let lights = LightSet::from_view(&view.lights, view.ambient);
+    let world = prepared.world()?;
     let mut runs = Vec::with_capacity(PATH_TRACES);
     for _ in 0..PATH_TRACES {
         let t = Instant::now();
         let (image, stats) = render_view_counted(
             &prepared.accel,
+            world,
             &prepared.instances,
             view,
             &lights,

@@ -11,9 +11,9 @@ use glam::Vec3;
 use image::{ImageBuffer, RgbImage};
 use scenes::Result;
 use scenes::bop::DepthMm;
-use scenes::preset::Sensor;
+use scenes::preset::{Integrator, Sensor};
 
-use crate::accel::{Blas, Instance, SceneAccel};
+use crate::accel::{Blas, Instance, SceneAccel, WorldBvh};
 use crate::annotate::{ObjectAnnotation, Target, VisibilityRule, annotate_view};
 use crate::camera::pose_to_affine;
 use crate::compose::rng;
@@ -103,15 +103,20 @@ impl SceneGeometry {
 /// first, in layout order, then the surfaces).
 pub struct PreparedScene<'a> {
     pub accel: SceneAccel<'a>,
+    /// The one-level tree the path tracer's secondary rays use; built for that integrator
+    /// only.
+    pub world: Option<WorldBvh>,
     pub instances: Vec<ShadingInstance<'a>>,
     pub targets: Vec<Target>,
 }
 
 impl<'a> PreparedScene<'a> {
+    /// The scene's accelerators for rendering with `integrator`.
     pub fn new(
         library: &'a ModelLibrary,
         layout: &'a SceneLayout,
         geometry: &'a SceneGeometry,
+        integrator: Integrator,
     ) -> Self {
         let mut blases: Vec<&Blas> = library.models.iter().map(|m| &m.blas).collect();
         let n_models = blases.len();
@@ -149,11 +154,22 @@ impl<'a> PreparedScene<'a> {
                 material: s.material,
             });
         }
+        let accel = SceneAccel::build(blases, instances);
+        let world = (integrator == Integrator::Path).then(|| WorldBvh::build(&accel));
         PreparedScene {
-            accel: SceneAccel::build(blases, instances),
+            accel,
+            world,
             instances: shading,
             targets,
         }
+    }
+
+    /// The tree the path tracer's secondary rays use; an error for a scene prepared for the
+    /// direct integrator.
+    pub fn world(&self) -> Result<&WorldBvh> {
+        self.world.as_ref().ok_or_else(|| {
+            scenes::Error::Invalid("path tracing a scene prepared for the direct integrator".into())
+        })
     }
 
     /// Renders view `view_index` of scene `scene_index`.
@@ -188,6 +204,7 @@ impl<'a> PreparedScene<'a> {
             )?,
             Some(path) => render_view(
                 &self.accel,
+                self.world()?,
                 &self.instances,
                 view,
                 &LightSet::from_view(&view.lights, view.ambient),
@@ -251,6 +268,6 @@ pub fn with_scene<R>(
     let composer = crate::compose::Composer::new(&library)?;
     let layout = composer.compose(preset, run_seed, scene_index)?;
     let geometry = SceneGeometry::new(&layout);
-    let prepared = PreparedScene::new(&library, &layout, &geometry);
+    let prepared = PreparedScene::new(&library, &layout, &geometry, preset.render.integrator);
     f(&library, &layout, &prepared)
 }

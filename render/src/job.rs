@@ -350,7 +350,7 @@ fn render_scenes(l: &RenderLoop, summary: &mut JobSummary) -> Result<()> {
         let t = Instant::now();
         let layout = l.composer.compose(preset, l.cfg.seed, scene as u64)?;
         let geometry = SceneGeometry::new(&layout);
-        let prepared = PreparedScene::new(l.library, &layout, &geometry);
+        let prepared = PreparedScene::new(l.library, &layout, &geometry, preset.render.integrator);
         summary.stages.compose_ms_per_scene += t.elapsed().as_secs_f64() * 1e3;
         for v in todo {
             let view = &layout.views[v as usize];

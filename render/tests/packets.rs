@@ -1,10 +1,11 @@
 //! Ray packets agree with single rays: the same closest `t` and triangle (up to equal-`t`
 //! ties on shared edges) and the same any-hit answer, lane by lane; the packet-traced
-//! G-buffer equals a per-pixel trace of the scene, and shadow packets a ray-by-ray test.
+//! G-buffer equals a per-pixel trace of the scene, and shadow packets a ray-by-ray test. The
+//! path tracer's one-level world tree finds what the two-level accelerator finds.
 
 use glam::{Affine3A, DMat3, DVec3, Vec3A};
 use obvhs::ray::Ray;
-use pam_render::accel::{Blas, Instance, LANES, RayPacket, SceneAccel};
+use pam_render::accel::{Blas, Instance, LANES, RayPacket, SceneAccel, WorldBvh};
 use pam_render::camera::{Camera, pose_to_affine};
 use pam_render::gbuffer::{GBuffer, NO_INSTANCE};
 use rand::RngExt;
@@ -83,8 +84,8 @@ fn packets_find_what_single_rays_find() {
     assert!(ties * 100 < hits, "{ties} ties in {hits} hits");
 }
 
-#[test]
-fn a_packet_traced_gbuffer_equals_a_per_pixel_trace() {
+/// Four objects on a plane, two of them the same mesh, their boxes overlapping.
+fn clutter() -> (Vec<Blas>, Vec<Instance>) {
     let meshes = [
         builtin_shape("mug").expect("built in").mesh,
         builtin_shape("clamp").expect("built in").mesh,
@@ -106,6 +107,82 @@ fn a_packet_traced_gbuffer_equals_a_per_pixel_trace() {
             model_to_world: Affine3A::IDENTITY,
         },
     ];
+    (blases, instances)
+}
+
+#[test]
+fn the_world_bvh_finds_what_the_two_level_accelerator_finds() {
+    let (blases, instances) = clutter();
+    let accel = SceneAccel::build(blases.iter().collect(), instances);
+    let world = WorldBvh::build(&accel);
+    let total: usize = (0..accel.instances().len())
+        .map(|i| accel.blas_of(i).triangle_count())
+        .sum();
+    assert_eq!(world.triangle_count(), total);
+    assert_eq!(world.instance_count(), 5);
+    // Rays from inside the pile and from above it, in every direction, some of them short.
+    let mut rng = StdRng::seed_from_u64(11);
+    let n = 20_000;
+    let (mut hits, mut blocked, mut differ) = (0, 0, 0);
+    for _ in 0..n {
+        let o = Vec3A::new(
+            rng.random_range(-120.0..120.0),
+            rng.random_range(-120.0..120.0),
+            rng.random_range(1.0..200.0),
+        );
+        let d = Vec3A::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        )
+        .normalize_or_zero();
+        if d == Vec3A::ZERO {
+            continue;
+        }
+        let tmax = if rng.random_bool(0.3) {
+            rng.random_range(5.0..150.0)
+        } else {
+            f32::INFINITY
+        };
+        let ray = Ray::new(o, d, 0.0, tmax);
+        match (accel.closest(&ray), world.closest(&ray)) {
+            (None, None) => {}
+            (Some(a), Some(b)) => {
+                hits += 1;
+                // The world's triangles are the models' placed once, in f32: the same hit up
+                // to rounding, and on the same triangle unless two are that close.
+                assert!(
+                    (a.t - b.t).abs() <= 1e-3 * (1.0 + a.t),
+                    "t {} vs {}",
+                    a.t,
+                    b.t
+                );
+                if (a.instance, a.triangle) == (b.instance, b.triangle) {
+                    assert!((a.uv - b.uv).abs().max_element() < 1e-3, "{a:?} vs {b:?}");
+                } else {
+                    differ += 1;
+                }
+            }
+            // A ray that grazes an edge may go either way.
+            (a, b) => {
+                differ += 1;
+                assert!(differ < 20, "ray {ray:?}: two-level {a:?}, world {b:?}");
+            }
+        }
+        let occluded = accel.occluded(&ray);
+        blocked += occluded as usize;
+        differ += (occluded != world.occluded(&ray)) as usize;
+    }
+    assert!(
+        hits > n / 3 && blocked == hits,
+        "{hits} hits, {blocked} blocked of {n}"
+    );
+    assert!(differ * 500 < n, "{differ} of {n} rays disagree");
+}
+
+#[test]
+fn a_packet_traced_gbuffer_equals_a_per_pixel_trace() {
+    let (blases, instances) = clutter();
     let accel = SceneAccel::build(blases.iter().collect(), instances);
     // 203 x 97: neither side a multiple of the 4x2 packet or the 16-pixel tile.
     let k = Intrinsics {

@@ -7,6 +7,7 @@
 use std::f64::consts::PI;
 
 use glam::{Affine3A, DVec3, Vec3};
+use pam_render::accel::WorldBvh;
 use pam_render::camera::Camera;
 use pam_render::gbuffer::{GBuffer, NO_INSTANCE};
 use pam_render::pbr::environment::EnvironmentMap;
@@ -57,7 +58,10 @@ fn render(
     s: &PathSettings,
     seed: u64,
 ) -> Vec<Vec3> {
-    scene.with_accel(|accel, shading| render_view(accel, shading, view, lights, s, seed).unwrap())
+    scene.with_accel(|accel, shading| {
+        let world = WorldBvh::build(accel);
+        render_view(accel, &world, shading, view, lights, s, seed).unwrap()
+    })
 }
 
 fn gbuffer(scene: &PlacedScene, view: &View) -> GBuffer {
@@ -107,10 +111,7 @@ fn a_lambertian_box_in_a_constant_environment_renders_albedo_times_radiance() {
         vec![],
     );
     let sky = Vec3::new(1.0, 0.8, 0.6);
-    let lights = LightSet {
-        emitters: vec![],
-        environment: Some(EnvironmentMap::constant(sky)),
-    };
+    let lights = LightSet::new(vec![], Some(EnvironmentMap::constant(sky)));
     let g = gbuffer(&scene, &v);
     let inside = interior(&g);
     assert!(inside.len() > 300, "{} interior pixels", inside.len());
@@ -173,10 +174,7 @@ fn a_white_ggx_conductor_reflects_its_directional_albedo_of_a_constant_environme
     let eye = DVec3::new(0.0, -theta.sin(), theta.cos()) * 1000.0;
     // A 0.2-degree field of view, so every pixel sees the plane at 45 degrees.
     let v = view(camera(16, 16, 4000.0, eye, DVec3::ZERO), vec![]);
-    let lights = LightSet {
-        emitters: vec![],
-        environment: Some(EnvironmentMap::constant(Vec3::ONE)),
-    };
+    let lights = LightSet::new(vec![], Some(EnvironmentMap::constant(Vec3::ONE)));
     for roughness in [0.05f32, 0.3, 0.6, 1.0] {
         let scene = PlacedScene {
             meshes: vec![white(common::plane_mesh(5000.0))],
@@ -409,7 +407,10 @@ fn bad_settings_are_errors_naming_the_field() {
         (settings(4, 65), "max_depth"),
     ] {
         let err = scene
-            .with_accel(|accel, shading| render_view(accel, shading, &v, &lights, &s, 1))
+            .with_accel(|accel, shading| {
+                let world = WorldBvh::build(accel);
+                render_view(accel, &world, shading, &v, &lights, &s, 1)
+            })
             .unwrap_err()
             .to_string();
         assert!(err.contains(field), "{err}");

@@ -12,7 +12,7 @@ use pam_render::scene::{Light, LightShape, Material, PlacedObject, SceneLayout, 
 use pam_tests::shared;
 use scenes::catalogue::{Catalogue, CatalogueOptions};
 use scenes::glam::Vec3;
-use scenes::preset::Preset;
+use scenes::preset::{Integrator, Preset};
 use scenes::real::ycbv::YcbVideo;
 use scenes::{LoadOptions, Pose};
 
@@ -103,7 +103,7 @@ fn rendered_in_the_points_frame_the_real_frames_match_their_labels_and_depth() {
         let library = ModelLibrary::build(models.objects.clone(), Vec::new());
         let layout = layout_of(real, &index);
         let geometry = SceneGeometry::new(&layout);
-        let prepared = PreparedScene::new(&library, &layout, &geometry);
+        let prepared = PreparedScene::new(&library, &layout, &geometry, Integrator::Direct);
         prepared
             .render(&layout.views[0], &settings, 0, 0, 0)
             .unwrap()

@@ -6,8 +6,6 @@ use glam::{Vec2, Vec3A};
 use obvhs::BvhBuildParams;
 use obvhs::bvh2::Bvh2;
 use obvhs::bvh2::builder::build_bvh2_from_tris;
-use obvhs::cwbvh::CwBvh;
-use obvhs::cwbvh::builder::build_cwbvh_from_tris;
 use obvhs::ray::{Ray, RayHit};
 use obvhs::rt_triangle::RtTriangle;
 use obvhs::triangle::Triangle;
@@ -25,10 +23,6 @@ pub struct Blas {
     bounds: obvhs::aabb::Aabb,
     /// Tree depth; packets need it within the fixed stack.
     depth: usize,
-    /// The same tree as an 8-wide compressed BVH (Ylitie et al. 2017) for single incoherent
-    /// rays, with its own copy of the triangles in its order.
-    wide: CwBvh,
-    wide_triangles: Vec<RtTriangle>,
 }
 
 /// A hit in a mesh's model frame.
@@ -80,29 +74,12 @@ impl Blas {
             .iter()
             .fold(obvhs::aabb::Aabb::empty(), |b, t| b.union(&t.aabb()));
         let depth = packet::tree_depth(&bvh.nodes);
-        // Built by obvhs from the triangles (its converter needs one triangle a leaf), up to 3
-        // a leaf.
-        let wide = build_cwbvh_from_tris(
-            &tris,
-            BvhBuildParams {
-                max_prims_per_leaf: 3,
-                ..blas_params()
-            },
-            &mut Duration::default(),
-        );
-        let wide_triangles = wide
-            .primitive_indices
-            .iter()
-            .map(|&i| RtTriangle::from(&tris[i as usize]))
-            .collect();
         Blas {
             bvh,
             triangles,
             mesh_triangle,
             bounds,
             depth,
-            wide,
-            wide_triangles,
         }
     }
 
@@ -115,6 +92,23 @@ impl Blas {
     /// Bounding box in the model frame (mm).
     pub fn bounds(&self) -> obvhs::aabb::Aabb {
         self.bounds
+    }
+
+    /// The mesh's triangles in the model frame with their index in the mesh.
+    pub fn model_triangles(&self) -> impl Iterator<Item = (u32, Triangle)> + '_ {
+        self.triangles
+            .iter()
+            .zip(&self.mesh_triangle)
+            .map(|(t, &i)| {
+                (
+                    i,
+                    Triangle {
+                        v0: t.v0,
+                        v1: t.v0 - t.e1,
+                        v2: t.v0 + t.e2,
+                    },
+                )
+            })
     }
 
     pub fn triangle_count(&self) -> usize {
@@ -136,31 +130,6 @@ impl Blas {
             triangle: self.mesh_triangle[id],
             uv: self.triangles[id].compute_barycentric(ray),
         })
-    }
-
-    /// [`Blas::closest`] through the 8-wide tree: faster for incoherent rays. Where two
-    /// triangles are hit at exactly the same `t` it may report the other one.
-    pub fn closest_wide(&self, ray: &Ray) -> Option<LocalHit> {
-        let mut hit = RayHit::none();
-        if !self
-            .wide
-            .ray_traverse(*ray, &mut hit, |r, id| self.wide_triangles[id].intersect(r))
-        {
-            return None;
-        }
-        let id = hit.primitive_id as usize;
-        Some(LocalHit {
-            t: hit.t,
-            triangle: self.wide.primitive_indices[id],
-            uv: self.wide_triangles[id].compute_barycentric(ray),
-        })
-    }
-
-    /// [`Blas::occluded`] through the 8-wide tree.
-    pub fn occluded_wide(&self, ray: &Ray) -> bool {
-        !self
-            .wide
-            .ray_traverse_miss(*ray, |r, id| self.wide_triangles[id].intersect(r))
     }
 
     /// Whether anything lies along `ray` within `[ray.tmin, ray.tmax]` (shadow queries).

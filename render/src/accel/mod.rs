@@ -9,8 +9,10 @@ mod blas;
 mod packet;
 mod screen_bins;
 mod tlas;
+mod world;
 
 pub use blas::{Blas, LocalHit};
 pub use packet::{LANES, PACKET_COLS, PACKET_ROWS, RayPacket, band_blocks};
 pub use screen_bins::ScreenBins;
 pub use tlas::{Hit, Instance, SceneAccel};
+pub use world::WorldBvh;

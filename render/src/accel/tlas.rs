@@ -77,6 +77,11 @@ impl<'a> SceneAccel<'a> {
         &self.instances
     }
 
+    /// The mesh BVH that instance `i` places.
+    pub fn blas_of(&self, i: usize) -> &Blas {
+        self.blases[self.instances[i].blas]
+    }
+
     /// World-space bounding box of instance `i` (mm).
     pub fn world_bounds(&self, i: usize) -> Aabb {
         self.world_bounds[i]
@@ -94,20 +99,6 @@ impl<'a> SceneAccel<'a> {
 
     /// Closest hit over all instances.
     pub fn closest(&self, ray: &Ray) -> Option<Hit> {
-        self.closest_by(ray, Blas::closest)
-    }
-
-    /// [`SceneAccel::closest`] through the meshes' 8-wide trees, for the path tracer's
-    /// incoherent rays (see [`Blas::closest_wide`]).
-    pub fn closest_wide(&self, ray: &Ray) -> Option<Hit> {
-        self.closest_by(ray, Blas::closest_wide)
-    }
-
-    fn closest_by(
-        &self,
-        ray: &Ray,
-        blas_closest: fn(&Blas, &Ray) -> Option<super::LocalHit>,
-    ) -> Option<Hit> {
         if self.instances.is_empty() {
             return None;
         }
@@ -116,7 +107,7 @@ impl<'a> SceneAccel<'a> {
         self.tlas.ray_traverse(*ray, &mut hit, |r, id| {
             let inst = self.order[id] as usize;
             let local = self.to_model(inst, r);
-            match blas_closest(self.blases[self.instances[inst].blas], &local) {
+            match self.blases[self.instances[inst].blas].closest(&local) {
                 Some(h) => {
                     best = Some(Hit {
                         t: h.t,
@@ -202,24 +193,12 @@ impl<'a> SceneAccel<'a> {
 
     /// Whether any instance blocks `ray` within its range (shadow rays).
     pub fn occluded(&self, ray: &Ray) -> bool {
-        self.occluded_by(ray, Blas::occluded)
-    }
-
-    /// [`SceneAccel::occluded`] through the meshes' 8-wide trees.
-    pub fn occluded_wide(&self, ray: &Ray) -> bool {
-        self.occluded_by(ray, Blas::occluded_wide)
-    }
-
-    fn occluded_by(&self, ray: &Ray, blas_occluded: fn(&Blas, &Ray) -> bool) -> bool {
         if self.instances.is_empty() {
             return false;
         }
         !self.tlas.ray_traverse_miss(*ray, |r, id| {
             let inst = self.order[id] as usize;
-            if blas_occluded(
-                self.blases[self.instances[inst].blas],
-                &self.to_model(inst, r),
-            ) {
+            if self.blases[self.instances[inst].blas].occluded(&self.to_model(inst, r)) {
                 0.0f32.max(r.tmin)
             } else {
                 f32::INFINITY

@@ -35,6 +35,7 @@ use glam::Vec3;
 use scenes::preset::Preset;
 use scenes::{Error, Result};
 
+use crate::accel::WorldBvh;
 use crate::frame::{PreparedScene, with_scene};
 use crate::gbuffer::GBuffer;
 use crate::pbr::light_set::LightSet;
@@ -122,7 +123,7 @@ pub fn export_mitsuba(cfg: &ExportConfig) -> Result<ExportSummary> {
             scenes::io::write_atomic(&cfg.out.join("frame.json"), text.as_bytes())?;
             Ok(ExportSummary {
                 instances: instances.len(),
-                emitters: lights.emitters.len() + usize::from(lights.environment.is_some()),
+                emitters: lights.emitters().len() + usize::from(lights.environment().is_some()),
                 render_s,
             })
         },
@@ -271,9 +272,18 @@ fn render_reference_frame(
         samples_per_pixel: spp,
         ..PathSettings::from_preset(&cfg.preset.render)
     };
+    let built;
+    let world = match &prepared.world {
+        Some(world) => world,
+        None => {
+            built = WorldBvh::build(&prepared.accel);
+            &built
+        }
+    };
     let t = Instant::now();
     let (linear, _) = render_view_counted(
         &prepared.accel,
+        world,
         &prepared.instances,
         view,
         lights,

@@ -201,11 +201,11 @@ pub fn scene_xml(
             bsdf_xml(inst)
         );
     }
-    for e in &lights.emitters {
+    for e in lights.emitters() {
         s += &emitter_xml(e);
         s.push('\n');
     }
-    if let Some(env) = &lights.environment {
+    if let Some(env) = lights.environment() {
         let _ = writeln!(
             s,
             "<emitter type=\"constant\"><rgb name=\"radiance\" value=\"{}\"/></emitter>",

@@ -56,34 +56,67 @@ pub enum Emitter {
 }
 
 impl Emitter {
+    /// The area emitter's surface with its normal, area and edge basis computed (`None` for
+    /// a point light): what every query of it reads.
+    pub fn shape(&self) -> Option<AreaShape> {
+        let (anchor, normal, area, extent, radiance) = match *self {
+            Emitter::Point { .. } => return None,
+            Emitter::Quad {
+                corner,
+                edge_u,
+                edge_v,
+                radiance,
+            } => {
+                let n = edge_u.cross(edge_v).normalize_or_zero();
+                // Coordinates along the (possibly skewed) edges: the dual basis in the plane.
+                let (bu, bv) = (edge_v.cross(n), n.cross(edge_u));
+                (
+                    corner,
+                    n,
+                    edge_u.cross(edge_v).length(),
+                    Extent::Quad {
+                        edge_u,
+                        edge_v,
+                        dual_u: bu / edge_u.dot(bu),
+                        dual_v: bv / edge_v.dot(bv),
+                    },
+                    radiance,
+                )
+            }
+            Emitter::Disc {
+                centre,
+                normal,
+                radius,
+                radiance,
+            } => {
+                let (t, b) = orthonormal_basis(normal);
+                (
+                    centre,
+                    normal,
+                    PI * radius * radius,
+                    Extent::Disc { t, b, radius },
+                    radiance,
+                )
+            }
+        };
+        Some(AreaShape {
+            anchor,
+            normal,
+            area,
+            extent,
+            radiance,
+        })
+    }
+
     /// The emitting area (0 for a point light).
     pub fn area(&self) -> f32 {
-        match *self {
-            Emitter::Point { .. } => 0.0,
-            Emitter::Quad { edge_u, edge_v, .. } => edge_u.cross(edge_v).length(),
-            Emitter::Disc { radius, .. } => PI * radius * radius,
-        }
-    }
-
-    fn normal(&self) -> Vec3 {
-        match *self {
-            Emitter::Point { .. } => Vec3::ZERO,
-            Emitter::Quad { edge_u, edge_v, .. } => edge_u.cross(edge_v).normalize_or_zero(),
-            Emitter::Disc { normal, .. } => normal,
-        }
-    }
-
-    fn radiance(&self) -> Vec3 {
-        match *self {
-            Emitter::Point { .. } => Vec3::ZERO,
-            Emitter::Quad { radiance, .. } | Emitter::Disc { radiance, .. } => radiance,
-        }
+        self.shape().map_or(0.0, |s| s.area)
     }
 
     /// A point drawn on the emitter for the shaded point `at`, with `u` in `[0, 1)^2`
     /// (uniform over the area); `None` where it sends nothing towards `at`.
     pub fn sample(&self, at: Vec3, u: [f32; 2]) -> Option<EmitterSample> {
-        let position = match *self {
+        match *self {
             Emitter::Point {
                 position,
                 intensity,
@@ -94,31 +127,79 @@ impl Emitter {
                     return None;
                 }
                 let distance = d2.sqrt();
-                return Some(EmitterSample {
+                Some(EmitterSample {
                     position,
                     direction: to / distance,
                     distance,
                     radiance: intensity / d2,
                     pdf: 1.0,
                     is_delta: true,
-                });
+                })
             }
-            Emitter::Quad {
-                corner,
-                edge_u,
-                edge_v,
-                ..
-            } => corner + u[0] * edge_u + u[1] * edge_v,
-            Emitter::Disc {
-                centre,
-                normal,
-                radius,
-                ..
-            } => {
-                let (t, b) = orthonormal_basis(normal);
+            _ => self.shape()?.sample(at, u),
+        }
+    }
+
+    /// The density [`Emitter::sample`] gives, per steradian at `at`, to the point `on` of the
+    /// emitter that a ray from `at` hit (0 for a point light, which no ray hits).
+    pub fn pdf(&self, at: Vec3, on: Vec3) -> f32 {
+        self.shape().map_or(0.0, |s| s.pdf(at, on))
+    }
+
+    /// Whether the emitter sends light along unit `direction` (towards where it points).
+    pub fn emits_along(&self, direction: Vec3) -> bool {
+        self.shape().is_some_and(|s| s.emits_along(direction))
+    }
+
+    /// The ray parameter at which `origin + t direction` crosses the emitter's surface (either
+    /// side), if it does at `t > 0`; `None` for point lights, which no ray hits.
+    pub fn intersect(&self, origin: Vec3, direction: Vec3) -> Option<f32> {
+        self.shape()?.intersect(origin, direction)
+    }
+
+    /// The radiance the emitter sends along unit `direction` from a point the ray hit (0 from
+    /// its back and for point lights).
+    pub fn radiance_along(&self, direction: Vec3) -> Vec3 {
+        self.shape()
+            .map_or(Vec3::ZERO, |s| s.radiance_along(direction))
+    }
+}
+
+/// Where on its plane an area emitter extends.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Extent {
+    /// `dual_u` and `dual_v` give a plane point's coordinates along the edges.
+    Quad {
+        edge_u: Vec3,
+        edge_v: Vec3,
+        dual_u: Vec3,
+        dual_v: Vec3,
+    },
+    /// `t` and `b` span the disc's plane.
+    Disc { t: Vec3, b: Vec3, radius: f32 },
+}
+
+/// A quad or disc emitter, prepared by [`Emitter::shape`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AreaShape {
+    /// The quad's corner or the disc's centre.
+    anchor: Vec3,
+    /// Unit; the side it emits on.
+    normal: Vec3,
+    area: f32,
+    extent: Extent,
+    radiance: Vec3,
+}
+
+impl AreaShape {
+    /// See [`Emitter::sample`].
+    pub fn sample(&self, at: Vec3, u: [f32; 2]) -> Option<EmitterSample> {
+        let position = match self.extent {
+            Extent::Quad { edge_u, edge_v, .. } => self.anchor + u[0] * edge_u + u[1] * edge_v,
+            Extent::Disc { t, b, radius } => {
                 let r = radius * u[0].sqrt();
                 let phi = 2.0 * PI * u[1];
-                centre + r * (phi.cos() * t + phi.sin() * b)
+                self.anchor + r * (phi.cos() * t + phi.sin() * b)
             }
         };
         let to = position - at;
@@ -128,7 +209,7 @@ impl Emitter {
             return None;
         }
         let direction = to / distance;
-        let cos_light = -direction.dot(self.normal());
+        let cos_light = -direction.dot(self.normal);
         if cos_light <= 0.0 {
             return None;
         }
@@ -136,70 +217,54 @@ impl Emitter {
             position,
             direction,
             distance,
-            radiance: self.radiance(),
-            pdf: d2 / (self.area() * cos_light),
+            radiance: self.radiance,
+            pdf: d2 / (self.area * cos_light),
             is_delta: false,
         })
     }
 
-    /// The density [`Emitter::sample`] gives, per steradian at `at`, to the point `on` of the
-    /// emitter that a ray from `at` hit (0 for a point light, which no ray hits).
+    /// See [`Emitter::pdf`].
     pub fn pdf(&self, at: Vec3, on: Vec3) -> f32 {
-        if matches!(self, Emitter::Point { .. }) {
-            return 0.0;
-        }
         let to = on - at;
         let d2 = to.length_squared();
-        let cos_light = -to.normalize_or_zero().dot(self.normal());
+        let cos_light = -to.normalize_or_zero().dot(self.normal);
         if cos_light <= 0.0 || d2 <= 0.0 {
             return 0.0;
         }
-        d2 / (self.area() * cos_light)
+        d2 / (self.area * cos_light)
     }
-}
 
-impl Emitter {
-    /// Whether the emitter sends light along unit `direction` (towards where it points).
+    /// See [`Emitter::emits_along`].
     pub fn emits_along(&self, direction: Vec3) -> bool {
-        direction.dot(self.normal()) > 0.0
+        direction.dot(self.normal) > 0.0
     }
 
-    /// The ray parameter at which `origin + t direction` crosses the emitter's surface (either
-    /// side), if it does at `t > 0`; `None` for point lights, which no ray hits.
+    /// See [`Emitter::intersect`].
     pub fn intersect(&self, origin: Vec3, direction: Vec3) -> Option<f32> {
-        let (anchor, n) = match *self {
-            Emitter::Point { .. } => return None,
-            Emitter::Quad { corner, .. } => (corner, self.normal()),
-            Emitter::Disc { centre, normal, .. } => (centre, normal),
-        };
+        let n = self.normal;
         let denom = n.dot(direction);
         if denom == 0.0 || !denom.is_finite() {
             return None;
         }
-        let t = n.dot(anchor - origin) / denom;
+        let t = n.dot(self.anchor - origin) / denom;
         if !(t > 0.0 && t.is_finite()) {
             return None;
         }
-        let q = origin + t * direction - anchor;
-        let inside = match *self {
-            Emitter::Quad { edge_u, edge_v, .. } => {
-                // Coordinates along the (possibly skewed) edges.
-                let (bu, bv) = (edge_v.cross(n), n.cross(edge_u));
-                let s = q.dot(bu) / edge_u.dot(bu);
-                let r = q.dot(bv) / edge_v.dot(bv);
+        let q = origin + t * direction - self.anchor;
+        let inside = match self.extent {
+            Extent::Quad { dual_u, dual_v, .. } => {
+                let (s, r) = (q.dot(dual_u), q.dot(dual_v));
                 (0.0..=1.0).contains(&s) && (0.0..=1.0).contains(&r)
             }
-            Emitter::Disc { radius, .. } => q.length_squared() <= radius * radius,
-            Emitter::Point { .. } => false,
+            Extent::Disc { radius, .. } => q.length_squared() <= radius * radius,
         };
         inside.then_some(t)
     }
 
-    /// The radiance the emitter sends along unit `direction` from a point the ray hit (0 from
-    /// its back and for point lights).
+    /// See [`Emitter::radiance_along`].
     pub fn radiance_along(&self, direction: Vec3) -> Vec3 {
         if self.emits_along(direction) {
-            self.radiance()
+            self.radiance
         } else {
             Vec3::ZERO
         }

@@ -17,9 +17,9 @@ use std::f32::consts::PI;
 use glam::{Vec3, Vec3A};
 use obvhs::ray::Ray;
 
-use super::emitters::Emitter;
+use super::emitters::{AreaShape, Emitter};
 use super::environment::EnvironmentMap;
-use crate::accel::SceneAccel;
+use crate::accel::WorldBvh;
 use crate::scene::{Light, LightShape};
 use crate::shade::lights::orthonormal_basis;
 
@@ -52,8 +52,10 @@ pub struct EmitterHit {
 /// The lights of one view.
 #[derive(Debug, Clone)]
 pub struct LightSet {
-    pub emitters: Vec<Emitter>,
-    pub environment: Option<EnvironmentMap>,
+    emitters: Vec<Emitter>,
+    /// `emitters[k]`'s surface (`None` for a point light), prepared once.
+    shapes: Vec<Option<AreaShape>>,
+    environment: Option<EnvironmentMap>,
 }
 
 /// The emitter that renders `light` at the direct shader's brightness (see the module docs);
@@ -96,10 +98,27 @@ pub fn emitter_of(light: &Light) -> Option<Emitter> {
 impl LightSet {
     /// The view's lights and, where `ambient` is not black, a constant environment of it.
     pub fn from_view(lights: &[Light], ambient: Vec3) -> LightSet {
+        LightSet::new(
+            lights.iter().filter_map(emitter_of).collect(),
+            (ambient.max_element() > 0.0).then(|| EnvironmentMap::constant(ambient)),
+        )
+    }
+
+    /// These emitters and that environment.
+    pub fn new(emitters: Vec<Emitter>, environment: Option<EnvironmentMap>) -> LightSet {
         LightSet {
-            emitters: lights.iter().filter_map(emitter_of).collect(),
-            environment: (ambient.max_element() > 0.0).then(|| EnvironmentMap::constant(ambient)),
+            shapes: emitters.iter().map(Emitter::shape).collect(),
+            emitters,
+            environment,
         }
+    }
+
+    pub fn emitters(&self) -> &[Emitter] {
+        &self.emitters
+    }
+
+    pub fn environment(&self) -> Option<&EnvironmentMap> {
+        self.environment.as_ref()
     }
 
     /// Lights to choose from: the emitters and the environment.
@@ -130,7 +149,10 @@ impl LightSet {
                 emitter: None,
             });
         }
-        let s = self.emitters[k].sample(at, u)?;
+        let s = match &self.shapes[k] {
+            Some(shape) => shape.sample(at, u)?,
+            None => self.emitters[k].sample(at, u)?,
+        };
         Some(LightSample {
             direction: s.direction,
             distance: s.distance,
@@ -143,7 +165,7 @@ impl LightSet {
 
     /// The density [`LightSet::sample`] gives to the point `on` of emitter `k` seen from `at`.
     pub fn emitter_pdf(&self, k: usize, at: Vec3, on: Vec3) -> f32 {
-        self.emitters[k].pdf(at, on) * self.choice_probability()
+        self.shapes[k].map_or(0.0, |s| s.pdf(at, on)) * self.choice_probability()
     }
 
     /// The density [`LightSet::sample`] gives to the environment along unit `dir`.
@@ -163,8 +185,9 @@ impl LightSet {
     /// The nearest emitter along the unit-direction ray `origin + t dir` before `t_max`.
     pub fn hit(&self, origin: Vec3, dir: Vec3, t_max: f32) -> Option<EmitterHit> {
         let mut best: Option<EmitterHit> = None;
-        for (k, e) in self.emitters.iter().enumerate() {
-            if let Some(t) = e.intersect(origin, dir)
+        for (k, shape) in self.shapes.iter().enumerate() {
+            if let Some(e) = shape
+                && let Some(t) = e.intersect(origin, dir)
                 && t < best.map_or(t_max, |b| b.t)
             {
                 best = Some(EmitterHit {
@@ -179,20 +202,20 @@ impl LightSet {
 
     /// Whether the segment from `origin` to `sample`'s light is blocked by the scene or by
     /// another emitter (emitters are opaque surfaces, as in Mitsuba).
-    pub fn occluded(&self, accel: &SceneAccel, origin: Vec3, sample: &LightSample) -> bool {
+    pub fn occluded(&self, world: &WorldBvh, origin: Vec3, sample: &LightSample) -> bool {
         // Stop short of the sampled point so that the light's own surface never blocks it.
         let t_max = if sample.distance.is_finite() {
             sample.distance * (1.0 - 1.0e-4)
         } else {
             f32::INFINITY
         };
-        let blocked_by_emitter = self.emitters.iter().enumerate().any(|(k, e)| {
+        let blocked_by_emitter = self.shapes.iter().enumerate().any(|(k, e)| {
             Some(k) != sample.emitter
-                && e.intersect(origin, sample.direction)
+                && e.and_then(|e| e.intersect(origin, sample.direction))
                     .is_some_and(|t| t < t_max)
         });
         blocked_by_emitter
-            || accel.occluded_wide(&Ray::new(
+            || world.occluded(&Ray::new(
                 Vec3A::from(origin),
                 Vec3A::from(sample.direction),
                 0.0,

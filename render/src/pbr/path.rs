@@ -12,6 +12,9 @@
 //! ([`super::sobol`]) keyed by (seed, pixel), with a fixed dimension group per purpose and
 //! bounce, so the image is the same for any thread count, shard split or resume.
 //!
+//! Camera rays go in packets through the scene's two-level accelerator and its screen tiles;
+//! every other ray goes alone through the scene's [`WorldBvh`].
+//!
 //! Surfaces: the glTF metallic-roughness model ([`super::principled`]) with the base colour
 //! of the mesh (texture, vertex colour or flat colour, times the material's tint), two-sided
 //! like the direct shader's. Emitters are opaque one-sided surfaces, black from the back.
@@ -24,7 +27,9 @@ use scenes::{Error, Result};
 use super::light_set::LightSet;
 use super::principled::MetallicRoughness;
 use super::sobol::PixelSampler;
-use crate::accel::{Hit, LANES, PACKET_ROWS, RayPacket, SceneAccel, ScreenBins, band_blocks};
+use crate::accel::{
+    Hit, LANES, PACKET_ROWS, RayPacket, SceneAccel, ScreenBins, WorldBvh, band_blocks,
+};
 use crate::compose::rng::hash;
 use crate::gbuffer::{SurfaceGeometry, surface_at};
 use crate::scene::{ShadingInstance, View, check_shading_instances};
@@ -98,24 +103,27 @@ impl PathSettings {
 
 /// Everything a path reads.
 struct Context<'a> {
-    accel: &'a SceneAccel<'a>,
+    world: &'a WorldBvh,
     instances: &'a [ShadingInstance<'a>],
     lights: &'a LightSet,
     settings: &'a PathSettings,
 }
 
 /// Renders every pixel of `view`: linear RGB, row-major, `width * height` of its camera.
-/// `instances[i]` must describe the accelerator's instance `i`; `lights` are the view's (see
-/// [`LightSet::from_view`]). Deterministic from `seed` for any thread count.
+/// Camera rays go through `accel`, the rest of each path through `world` (built from
+/// `accel`); `instances[i]` must describe the accelerator's instance `i`; `lights` are the
+/// view's (see [`LightSet::from_view`]). Deterministic from `seed` for any thread count.
 pub fn render_view(
     accel: &SceneAccel,
+    world: &WorldBvh,
     instances: &[ShadingInstance],
     view: &View,
     lights: &LightSet,
     settings: &PathSettings,
     seed: u64,
 ) -> Result<Vec<Vec3>> {
-    render_view_counted(accel, instances, view, lights, settings, seed).map(|(image, _)| image)
+    render_view_counted(accel, world, instances, view, lights, settings, seed)
+        .map(|(image, _)| image)
 }
 
 /// What a rendered view cost.
@@ -140,6 +148,7 @@ impl std::ops::Add for PathStats {
 /// [`render_view`] with the paths and rays it traced.
 pub fn render_view_counted(
     accel: &SceneAccel,
+    world: &WorldBvh,
     instances: &[ShadingInstance],
     view: &View,
     lights: &LightSet,
@@ -148,8 +157,16 @@ pub fn render_view_counted(
 ) -> Result<(Vec<Vec3>, PathStats)> {
     settings.validate()?;
     check_shading_instances(instances, accel)?;
+    if world.instance_count() != accel.instances().len() {
+        return Err(Error::Invalid(format!(
+            "path tracing: the world BVH holds {} instances, the scene {}; expected the tree \
+             built from this scene",
+            world.instance_count(),
+            accel.instances().len()
+        )));
+    }
     let ctx = Context {
-        accel,
+        world,
         instances,
         lights,
         settings,
@@ -278,7 +295,7 @@ fn trace(
         } else {
             let ray = Ray::new(Vec3A::from(origin), Vec3A::from(dir), 0.0, f32::INFINITY);
             *rays += 1;
-            (ray, ctx.accel.closest_wide(&ray), 1.0)
+            (ray, ctx.world.closest(&ray), 1.0)
         };
         let t_surface = hit.map_or(f32::INFINITY, |h| h.t * t_scale);
         if let Some(e) = ctx.lights.hit(origin, dir, t_surface) {
@@ -313,7 +330,9 @@ fn trace(
         };
         let material = material_at(instance, &hit, settings.flat_colour);
         let frame = ShadingFrame::new(&surface, -dir);
-        let wo = frame.to_local(-dir);
+        let Some(bsdf) = material.at(frame.to_local(-dir)) else {
+            break;
+        };
         let u = sampler.get4(s, 1 + 2 * bounce);
         let u_next = sampler.get4(s, 2 + 2 * bounce);
 
@@ -323,23 +342,23 @@ fn trace(
             && light.direction.dot(surface.geometric) > 0.0
         {
             let wi = frame.to_local(light.direction);
-            let f = material.eval(wo, wi);
+            let (f, pdf) = bsdf.eval_pdf(wi);
             let visible = f != Vec3::ZERO && {
                 *rays += 1;
-                !ctx.lights.occluded(ctx.accel, surface.origin, &light)
+                !ctx.lights.occluded(ctx.world, surface.origin, &light)
             };
             if visible {
                 let weight = if light.is_delta {
                     1.0
                 } else {
-                    power_heuristic(light.pdf, material.pdf(wo, wi))
+                    power_heuristic(light.pdf, pdf)
                 };
                 radiance += throughput * f * light.radiance * (wi.z * weight / light.pdf);
             }
         }
 
         // The continuation.
-        let Some(sample) = material.sample(wo, u[3], [u_next[0], u_next[1]]) else {
+        let Some(sample) = bsdf.sample(u[3], [u_next[0], u_next[1]]) else {
             break;
         };
         let next = frame.to_world(sample.wi).normalize_or_zero();
@@ -380,7 +399,7 @@ fn last_segment(ctx: &Context, origin: Vec3, dir: Vec3, bsdf_pdf: f32, rays: &mu
             let pdf = lights.emitter_pdf(e.emitter, origin, origin + dir * e.t);
             (e.t, e.radiance, pdf)
         }
-        None if lights.environment.is_some() => (
+        None if lights.environment().is_some() => (
             f32::INFINITY,
             lights.environment_radiance(dir),
             lights.environment_pdf(dir),
@@ -389,7 +408,7 @@ fn last_segment(ctx: &Context, origin: Vec3, dir: Vec3, bsdf_pdf: f32, rays: &mu
     };
     *rays += 1;
     let ray = Ray::new(Vec3A::from(origin), Vec3A::from(dir), 0.0, reach);
-    if ctx.accel.occluded_wide(&ray) {
+    if ctx.world.occluded(&ray) {
         return Vec3::ZERO;
     }
     light * power_heuristic(bsdf_pdf, light_pdf)

@@ -116,54 +116,108 @@ impl MetallicRoughness {
 
     /// The value for light from `wi` seen from `wo`, per steradian (no cosine).
     pub fn eval(&self, wo: Vec3, wi: Vec3) -> Vec3 {
-        if wo.z <= 0.0 || wi.z <= 0.0 {
-            return Vec3::ZERO;
-        }
-        let h = (wo + wi).normalize();
-        let ggx = self.ggx();
-        let f = self.fresnel(wo.dot(h));
-        let specular = f * (ggx.d(h) * ggx.g2(wo, wi) / (4.0 * wo.z * wi.z));
-        let diffuse = (Vec3::ONE - f) * self.diffuse_colour() / PI;
-        specular + diffuse
+        self.at(wo).map_or(Vec3::ZERO, |b| b.eval_pdf(wi).0)
     }
 
     /// The probability of sampling the specular lobe from `wo`.
     pub fn specular_probability(&self, wo: Vec3) -> f32 {
-        let s = luminance(self.fresnel(wo.z));
-        let d = luminance(self.diffuse_colour()) * (1.0 - s);
-        if s + d > 0.0 { s / (s + d) } else { 1.0 }
+        specular_probability(self.fresnel(wo.z), self.diffuse_colour())
     }
 
     /// The density [`MetallicRoughness::sample`] draws `wi` with, per steradian.
     pub fn pdf(&self, wo: Vec3, wi: Vec3) -> f32 {
-        if wo.z <= 0.0 || wi.z <= 0.0 {
-            return 0.0;
-        }
-        let p = self.specular_probability(wo);
-        let h = (wo + wi).normalize();
-        let spec = self.ggx().visible_d(wo, h) / (4.0 * wo.dot(h).max(1e-8));
-        p * spec + (1.0 - p) * wi.z / PI
+        self.at(wo).map_or(0.0, |b| b.eval_pdf(wi).1)
     }
 
     /// Draws `wi` for `wo` with the uniform numbers `u_lobe` (which lobe) and `u`; `None`
     /// where the drawn direction leaves the upper hemisphere (the sample carries no light).
     pub fn sample(&self, wo: Vec3, u_lobe: f32, u: [f32; 2]) -> Option<BsdfSample> {
+        self.at(wo)?.sample(u_lobe, u)
+    }
+
+    /// The surface seen from `wo`, with what every query from there shares computed once;
+    /// `None` from below the surface, where it reflects nothing.
+    pub fn at(&self, wo: Vec3) -> Option<BsdfAt> {
         if wo.z <= 0.0 {
             return None;
         }
-        let wi = if u_lobe < self.specular_probability(wo) {
-            reflect(wo, self.ggx().sample_visible(wo, u))
+        let ggx = self.ggx();
+        let (f0, f90) = (self.f0(), self.f90());
+        let diffuse = self.diffuse_colour();
+        Some(BsdfAt {
+            wo,
+            f0,
+            f90,
+            diffuse_over_pi: diffuse / PI,
+            alpha2: ggx.alpha() * ggx.alpha(),
+            lambda_wo: ggx.lambda(wo),
+            specular_probability: specular_probability(fresnel_schlick(f0, f90, wo.z), diffuse),
+            ggx,
+        })
+    }
+}
+
+/// The specular lobe's share of the samples: Schlick's reflectance `f` against the diffuse
+/// colour the rest leaves, by luminance.
+fn specular_probability(f: Vec3, diffuse: Vec3) -> f32 {
+    let s = luminance(f);
+    let d = luminance(diffuse) * (1.0 - s);
+    if s + d > 0.0 { s / (s + d) } else { 1.0 }
+}
+
+/// A [`MetallicRoughness`] seen from one direction `wo` (upper hemisphere): the value and the
+/// density of a direction `wi` share the half vector, the distribution and the masking.
+#[derive(Debug, Clone, Copy)]
+pub struct BsdfAt {
+    wo: Vec3,
+    f0: Vec3,
+    f90: Vec3,
+    diffuse_over_pi: Vec3,
+    alpha2: f32,
+    lambda_wo: f32,
+    specular_probability: f32,
+    ggx: Ggx,
+}
+
+impl BsdfAt {
+    /// The value for light from `wi` (per steradian, no cosine) and the density
+    /// [`BsdfAt::sample`] draws `wi` with (per steradian).
+    pub fn eval_pdf(&self, wi: Vec3) -> (Vec3, f32) {
+        let wo = self.wo;
+        if wi.z <= 0.0 {
+            return (Vec3::ZERO, 0.0);
+        }
+        let h = (wo + wi).normalize();
+        // D(h) for GGX; h.z > 0 as both directions are above the surface.
+        let c2 = h.z * h.z;
+        let t = c2 * (self.alpha2 - 1.0) + 1.0;
+        let d = self.alpha2 / (PI * t * t);
+        let g2 = 1.0 / (1.0 + self.lambda_wo + self.ggx.lambda(wi));
+        let f = fresnel_schlick(self.f0, self.f90, wo.dot(h));
+        let value = f * (d * g2 / (4.0 * wo.z * wi.z)) + (Vec3::ONE - f) * self.diffuse_over_pi;
+        // The visible-normal density D_wo(h) / (4 wo.h) with D_wo(h) = G1(wo) wo.h D(h) / wo.z;
+        // wo.h > 0 for a reflection.
+        let g1 = 1.0 / (1.0 + self.lambda_wo);
+        let p = self.specular_probability;
+        let pdf = p * (g1 * d / (4.0 * wo.z)) + (1.0 - p) * wi.z / PI;
+        (value, pdf)
+    }
+
+    /// Draws `wi` with the uniform numbers `u_lobe` (which lobe) and `u`; `None` where the
+    /// drawn direction leaves the upper hemisphere (the sample carries no light).
+    pub fn sample(&self, u_lobe: f32, u: [f32; 2]) -> Option<BsdfSample> {
+        let wi = if u_lobe < self.specular_probability {
+            reflect(self.wo, self.ggx.sample_visible(self.wo, u))
         } else {
             cosine_hemisphere(u)
         };
         if wi.z <= 0.0 {
             return None;
         }
-        let pdf = self.pdf(wo, wi);
+        let (f, pdf) = self.eval_pdf(wi);
         if !(pdf > 0.0 && pdf.is_finite()) {
             return None;
         }
-        let f = self.eval(wo, wi);
         Some(BsdfSample {
             wi,
             f,

@@ -99,32 +99,55 @@ pub fn owen_scramble(x: u32, seed: u32) -> u32 {
     laine_karras(x.reverse_bits(), seed).reverse_bits()
 }
 
+/// Dimension groups whose seeds a [`PixelSampler`] computes once, when it is made: the camera
+/// jitter and two groups a bounce for the first four bounces (paths of depth 5).
+const CACHED_GROUPS: usize = 9;
+
 /// The sample sequences of one pixel.
 #[derive(Debug, Clone)]
 pub struct PixelSampler {
     key: u64,
+    /// [`group_seeds`] of the first [`CACHED_GROUPS`] groups: every sample of the pixel
+    /// reads them.
+    cached: [[u32; 5]; CACHED_GROUPS],
+}
+
+/// The seeds of dimension group `group` of the sequences keyed by `key`: the shuffle's from
+/// one mix of (key, group), the four scrambles' from the halves of two further mixes of it.
+fn group_seeds(key: u64, group: u32) -> [u32; 5] {
+    let h = mix64(key ^ (u64::from(group) + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    let (a, b) = (
+        mix64(h ^ 0xD1B5_4A32_D192_ED03),
+        mix64(h ^ 0xAEF1_7502_108E_F2D9),
+    );
+    [
+        h as u32,
+        a as u32,
+        (a >> 32) as u32,
+        b as u32,
+        (b >> 32) as u32,
+    ]
 }
 
 impl PixelSampler {
     /// The sequences keyed by `key` (hash the run seed, scene, view and pixel into it).
     pub fn new(key: u64) -> PixelSampler {
-        PixelSampler { key }
+        PixelSampler {
+            key,
+            cached: std::array::from_fn(|g| group_seeds(key, g as u32)),
+        }
     }
 
     /// Sample `index` of dimension group `group` (four dimensions, each in `[0, 1)`).
     pub fn get4(&self, index: u32, group: u32) -> [f32; 4] {
         let t = tables();
-        // The group's seeds: the shuffle's from one mix of (key, group), the four scrambles'
-        // from the halves of two further mixes of it.
-        let h = mix64(self.key ^ (u64::from(group) + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15));
-        let (a, b) = (
-            mix64(h ^ 0xD1B5_4A32_D192_ED03),
-            mix64(h ^ 0xAEF1_7502_108E_F2D9),
-        );
-        let seeds = [a as u32, (a >> 32) as u32, b as u32, (b >> 32) as u32];
-        let shuffled = owen_scramble(index, h as u32);
+        let seeds = match self.cached.get(group as usize) {
+            Some(seeds) => *seeds,
+            None => group_seeds(self.key, group),
+        };
+        let shuffled = owen_scramble(index, seeds[0]);
         std::array::from_fn(|d| {
-            let x = owen_scramble(sobol_fast(shuffled, &t.0[d]), seeds[d]);
+            let x = owen_scramble(sobol_fast(shuffled, &t.0[d]), seeds[d + 1]);
             // The top 24 bits, so the f32 is exact and below 1.
             (x >> 8) as f32 * (1.0 / 16_777_216.0)
         })

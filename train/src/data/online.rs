@@ -270,7 +270,12 @@ impl OnlineRenderSource {
             let (scene_index, view_index) = self.scene_view(i);
             let scene = self.scene(scene_index)?;
             let view = &scene.layout.views[view_index as usize];
-            let prepared = PreparedScene::new(&self.library, &scene.layout, &scene.geometry);
+            let prepared = PreparedScene::new(
+                &self.library,
+                &scene.layout,
+                &scene.geometry,
+                self.preset.render.integrator,
+            );
             let frame = prepared.render(
                 view,
                 &self.settings,

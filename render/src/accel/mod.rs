@@ -4,6 +4,9 @@
 //! obvhs has no instancing, so the top level's leaf test transforms the ray into the
 //! instance's model frame with the inverse rigid transform; a rigid transform keeps the ray
 //! parameter `t`, so hits are comparable across instances. All lengths are millimetres.
+//!
+//! The path tracer's secondary rays, which go alone and in every direction, use a third
+//! structure: [`WorldBvh`], one 8-wide tree over the scene's triangles placed in the world.
 
 mod blas;
 mod packet;

@@ -3,6 +3,8 @@
 //! (estimator + refinement iterations), against the reference outputs saved by PyTorch.
 //!
 //! The case folder is `$PAM_DENSEFUSION_FIXTURE`, or `shared/fixtures/densefusion-linemod`.
+//! The backend is `$PAM_TEST_BACKEND` (`flex` by default; `wgpu` in a `--features wgpu`
+//! build), so the same case checks every backend against the same reference.
 
 use std::path::{Path, PathBuf};
 
@@ -14,6 +16,16 @@ use pam_infer::weights::named::collect;
 use safetensors::SafeTensors;
 
 use crate::common;
+
+/// The device `$PAM_TEST_BACKEND` names (`flex` when unset), printed so that the log says
+/// which backend the case ran on.
+fn test_device() -> Device {
+    let name = std::env::var("PAM_TEST_BACKEND").unwrap_or_else(|_| "flex".into());
+    let device = pam_infer::backend::device(Some(&name))
+        .unwrap_or_else(|e| panic!("PAM_TEST_BACKEND={name}: {e}"));
+    eprintln!("DenseFusion fixture on backend {name}: {device:?}");
+    device
+}
 
 #[derive(serde::Deserialize)]
 struct Case {
@@ -101,7 +113,7 @@ fn densefusion_checkpoints_reproduce_the_reference_outputs_and_poses() {
     let _rng = pam_infer::device_rng::turn();
     let Some(dir) = fixture_dir() else { return };
     let (case, expected) = read_case(&dir);
-    let device = Device::default();
+    let device = test_device();
     let config = PoseNetConfig::densefusion(case.num_points, case.num_obj);
     let estimator = load_estimator(&config, &dir.join("pose_model.pth"), &device).unwrap();
     let refiner_config = PoseRefineNetConfig::new(case.num_points, case.num_obj);
@@ -175,7 +187,7 @@ fn the_legacy_container_holds_the_same_refiner() {
         return; // cases given through PAM_DENSEFUSION_FIXTURE may omit it
     }
     let (case, _) = read_case(&dir);
-    let device = Device::default();
+    let device = test_device();
     let config = PoseRefineNetConfig::new(case.num_points, case.num_obj);
     let zip = load_refiner(&config, &dir.join("pose_refine_model.pth"), &device).unwrap();
     let old = load_refiner(&config, &legacy, &device).unwrap();
@@ -191,7 +203,7 @@ fn a_checkpoint_for_another_configuration_names_the_tensor_and_both_shapes() {
     let _rng = pam_infer::device_rng::turn();
     let Some(dir) = fixture_dir() else { return };
     let (case, _) = read_case(&dir);
-    let device = Device::default();
+    let device = test_device();
     // The YCB-sized refiner (K = 21) cannot take a LineMod (K = 13) checkpoint.
     let config = PoseRefineNetConfig::new(case.num_points, case.num_obj + 8);
     let err = load_refiner(&config, &dir.join("pose_refine_model.pth"), &device).unwrap_err();

@@ -21,6 +21,9 @@ Examples:
   # latency per object, estimator + 2 refinement iterations, full-size and CPU-sized networks
   pam-infer bench --points 500,1000 --crop 120 160 --json
 
+  # the GPU adapter a wgpu build runs on (wgpu:0 = first discrete GPU, wgpu:cpu = lavapipe)
+  pam-infer devices --backend wgpu
+
   # score a BOP results CSV against LineMod's test split (Table III / IV layouts)
   pam-infer eval --results out/pam_lm-test.csv --dataset data/lm/test --out eval-lm.md
 
@@ -45,6 +48,8 @@ enum Command {
     Params(cli::params::ParamsArgs),
     /// Latency per object of the estimator + refinement on fixed inputs.
     Bench(cli::bench::BenchArgs),
+    /// The backends of this build; with --backend, the adapter that name runs on.
+    Devices(cli::devices::DevicesArgs),
     /// Score a BOP results CSV against a BOP split with ground truth: ADD(-S) accuracy
     /// (LineMod), ADD-S / ADD AUC and ADD-S < 2 cm (YCB-Video), per object, mean and all.
     Eval(cli::eval::EvalArgs),
@@ -60,6 +65,7 @@ fn main() -> ExitCode {
         Command::ImportDensefusion(args) => cli::import::run(args),
         Command::Params(args) => cli::params::run(args),
         Command::Bench(args) => cli::bench::run(args),
+        Command::Devices(args) => cli::devices::run(args),
         Command::Eval(args) => cli::eval::run(args),
         Command::Overlay(args) => cli::overlay::run(args),
     };

@@ -187,6 +187,19 @@ pub fn bench_training_config(
     }
 }
 
+/// Three [`synthetic_sample`]s (40x80 crops, 30 model points, seeds 0-2), the second of a
+/// symmetric object: the trainers' tests' batch.
+#[cfg(test)]
+pub(crate) fn synthetic_batch(net: &PoseNetConfig) -> Vec<PoseSample> {
+    (0..3)
+        .map(|seed| {
+            let mut s = synthetic_sample(net, [40, 80], 30, seed);
+            s.symmetric = seed == 1;
+            s
+        })
+        .collect()
+}
+
 /// A random training sample for `net`, from `seed`: a `crop_hw` crop of normalised colour
 /// (standard normal values), N distinct crop pixels (with repeats only when N exceeds the
 /// crop), a cloud 75-85 cm in front of the camera, M model points in a 10 cm cube and their

@@ -26,5 +26,7 @@ pub mod run_dir;
 pub mod schedule;
 pub mod scores;
 pub mod seg;
+#[cfg(all(test, feature = "wgpu"))]
+mod wgpu_tests;
 
 pub use error::{Result, TrainError};

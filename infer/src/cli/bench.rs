@@ -20,7 +20,8 @@ pub struct BenchArgs {
     /// Timed repetitions per configuration (the median is reported).
     #[arg(long, default_value_t = 10)]
     repeats: usize,
-    /// Backend: flex (default), ndarray or wgpu, where compiled in.
+    /// Backend: flex (default), ndarray, or wgpu / wgpu:N (N-th discrete GPU) / wgpu:cpu
+    /// (a CPU Vulkan driver), where compiled in.
     #[arg(long)]
     backend: Option<String>,
     /// Print one JSON object instead of a table.
@@ -32,7 +33,8 @@ pub fn run(args: BenchArgs) -> pam_infer::Result<()> {
     let device = pam_infer::backend::device(args.backend.as_deref())?;
     let backend = args
         .backend
-        .clone()
+        .as_deref()
+        .map(pam_infer::backend::named_with_adapter)
         .unwrap_or_else(|| format!("{device:?}"));
     let config = BenchConfig {
         points: args.points,

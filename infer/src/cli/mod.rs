@@ -1,6 +1,7 @@
 //! One module per `pam-infer` subcommand: its clap arguments and its `run`.
 
 pub mod bench;
+pub mod devices;
 pub mod eval;
 pub mod import;
 pub mod overlay;

@@ -37,7 +37,8 @@ pub struct RunArgs {
     /// Seed of the point subsampling.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Backend: flex (default), ndarray or wgpu, where compiled in.
+    /// Backend: flex (default), ndarray, or wgpu / wgpu:N (N-th discrete GPU) / wgpu:cpu
+    /// (a CPU Vulkan driver), where compiled in.
     #[arg(long)]
     backend: Option<String>,
     /// Keep the estimates already in --out and skip their images.

@@ -112,6 +112,19 @@ pub fn collect<M: Module>(module: &M, read_values: bool) -> Vec<(String, HostTen
     collector.out
 }
 
+/// `onto` (a module of the same configuration, on any device) with every float tensor of
+/// `from`: the same weights and running statistics on another device or backend. The tensors
+/// come back as plain values; on an autodiff device, `.train()` makes them parameters again.
+pub fn copy_onto<M: Module>(from: &M, onto: M) -> Result<M> {
+    let mut tensors: BTreeMap<String, HostTensor> = collect(from, true).into_iter().collect();
+    load(
+        onto,
+        &mut tensors,
+        Path::new("(a module in memory)"),
+        |_| false,
+    )
+}
+
 /// Trained parameters (BatchNorm running statistics excluded), as PyTorch's
 /// `sum(p.numel() for p in model.parameters())` counts them.
 pub fn trainable_params<M: Module>(module: &M) -> usize {

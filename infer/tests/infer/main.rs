@@ -13,3 +13,5 @@ mod pipeline;
 mod pipeline_input;
 mod point_input;
 mod segnet;
+#[cfg(feature = "wgpu")]
+mod wgpu;

@@ -16,7 +16,7 @@ use scenes::catalogue::Dataset;
 use crate::common;
 
 /// A 640x480 frame: a textured plane at 900 mm with two raised blocks at 800 mm.
-fn frame() -> (RgbdFrame, GrayImage, GrayImage) {
+pub fn frame() -> (RgbdFrame, GrayImage, GrayImage) {
     let (w, h) = (640, 480);
     let rgb = RgbImage::from_fn(w, h, |u, v| {
         Rgb([
@@ -44,7 +44,7 @@ fn frame() -> (RgbdFrame, GrayImage, GrayImage) {
     (frame, a, b)
 }
 
-fn estimator(dir: &std::path::Path, device: &Device) -> (PoseEstimator, tempfile::TempDir) {
+pub fn estimator(dir: &std::path::Path, device: &Device) -> (PoseEstimator, tempfile::TempDir) {
     let weights = import(
         &dir.join("pose_model.pth"),
         Some(&dir.join("pose_refine_model.pth")),

@@ -35,7 +35,8 @@ pub struct BenchArgs {
     /// Seed of the weights and the synthetic samples.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Backend: flex (default), ndarray or wgpu, where compiled in.
+    /// Backend: flex (default), ndarray, or wgpu / wgpu:N (N-th discrete GPU) / wgpu:cpu
+    /// (a CPU Vulkan driver), where compiled in.
     #[arg(long)]
     device: Option<String>,
     /// Print one JSON object instead of tables.
@@ -59,7 +60,11 @@ pub fn run(args: BenchArgs) -> Result<()> {
         split: args.split,
         seed: args.seed,
         device,
-        backend: args.device,
+        // The adapter a wgpu name runs on goes into the report beside the name.
+        backend: args
+            .device
+            .as_deref()
+            .map(pam_infer::backend::named_with_adapter),
         ..TrainBenchConfig::default()
     };
     let report = run_train_bench(&config)?;

@@ -89,7 +89,8 @@ pub struct ClassifyArgs {
     /// Print the config that would run, as JSON, and stop.
     #[arg(long)]
     pub print_config: bool,
-    /// Backend: flex (default), ndarray or wgpu, where compiled in.
+    /// Backend: flex (default), ndarray, or wgpu / wgpu:N (N-th discrete GPU) / wgpu:cpu
+    /// (a CPU Vulkan driver), where compiled in.
     #[arg(long)]
     pub device: Option<String>,
 }
@@ -215,7 +216,8 @@ pub struct ClassifyBenchArgs {
     /// DGCNN's neighbours (default 20).
     #[arg(long)]
     pub k: Option<usize>,
-    /// Backend: flex (default), ndarray or wgpu, where compiled in.
+    /// Backend: flex (default), ndarray, or wgpu / wgpu:N (N-th discrete GPU) / wgpu:cpu
+    /// (a CPU Vulkan driver), where compiled in.
     #[arg(long)]
     pub device: Option<String>,
     /// Print one JSON object instead of a table.

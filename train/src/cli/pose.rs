@@ -138,7 +138,8 @@ pub struct PoseArgs {
     /// Continue the run in --out from its last checkpoint (its own config is used).
     #[arg(long)]
     pub resume: bool,
-    /// Backend: flex (default), ndarray or wgpu, where compiled in.
+    /// Backend: flex (default), ndarray, or wgpu / wgpu:N (N-th discrete GPU) / wgpu:cpu
+    /// (a CPU Vulkan driver), where compiled in.
     #[arg(long)]
     pub device: Option<String>,
     /// Threads that prepare samples (0: on the training thread).

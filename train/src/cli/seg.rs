@@ -44,7 +44,8 @@ pub struct SegArgs {
     /// Add the best network to this pam-infer weights folder (its card gets the decoder).
     #[arg(long)]
     pub into: Option<PathBuf>,
-    /// Backend: flex (default), ndarray or wgpu, where compiled in.
+    /// Backend: flex (default), ndarray, or wgpu / wgpu:N (N-th discrete GPU) / wgpu:cpu
+    /// (a CPU Vulkan driver), where compiled in.
     #[arg(long)]
     pub device: Option<String>,
 }

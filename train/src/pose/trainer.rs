@@ -320,7 +320,7 @@ impl PoseTrainer {
 
 /// The sum over the batch of each sample's estimator loss (plus `centroid_weight` times its
 /// centroid term), `[1]`, and each sample's stats.
-fn batch_loss(
+pub(crate) fn batch_loss(
     out: &PoseOutput,
     t: &PoseTensors,
     samples: &[PoseSample],
@@ -363,18 +363,8 @@ fn adam(config: &PoseTrainingConfig) -> ModuleOptimizer {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bench::synthetic_sample;
+    use crate::bench::synthetic_batch as samples;
     use pam_infer::model::PoseNetConfig;
-
-    fn samples(net: &PoseNetConfig) -> Vec<PoseSample> {
-        (0..3)
-            .map(|seed| {
-                let mut s = synthetic_sample(net, [40, 80], 30, seed);
-                s.symmetric = seed == 1;
-                s
-            })
-            .collect()
-    }
 
     /// A batch's forward pass gives each sample what it gets alone, and the gradient of the
     /// summed loss is the sum of the samples' gradients: batching changes the speed only. The

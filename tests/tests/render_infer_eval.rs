@@ -6,10 +6,9 @@
 
 use burn::prelude::*;
 use pam_infer::eval::{EvalOptions, evaluate};
-use pam_infer::model::{PoseNetConfig, segnet::SegNetConfig};
 use pam_infer::pipeline::{ObjectHint, ObjectRequest, PoseEstimator, RgbdFrame};
-use pam_infer::weights::card::catalogue_objects;
-use pam_infer::weights::{ModelCard, Provenance, Weights};
+use pam_infer::weights::Weights;
+use pam_infer::weights::card::random_init_card;
 use scenes::bop::{BopSplit, PoseEstimate, read_results, write_results};
 use scenes::catalogue::{Catalogue, CatalogueOptions};
 
@@ -20,19 +19,7 @@ fn rendered_dataset_goes_through_the_pipeline_and_the_evaluation() {
 
     let catalogue =
         Catalogue::load(&dir.path().join("models"), &CatalogueOptions::default()).unwrap();
-    let objects = catalogue_objects(&catalogue, None);
-    let k = objects.len();
-    let config = PoseNetConfig::cpu(200, k);
-    let mut card = ModelCard::new(
-        config.clone(),
-        Some(config.matching_refiner()),
-        objects,
-        Provenance {
-            source: "random-init".into(),
-            ..Default::default()
-        },
-    );
-    card.segmentation = Some(SegNetConfig::cpu(k + 1));
+    let card = random_init_card(&catalogue, 200);
     let device = Device::default();
     let weights_dir = dir.path().join("weights");
     Weights::random(card, 5, &device)

@@ -203,6 +203,27 @@ pub fn catalogue_objects(
         .collect()
 }
 
+/// The card of untrained CPU-sized networks for every object of `catalogue`: the estimator
+/// at `num_points` points, its matching refiner and a SegNet (background + one class per
+/// object), provenance "random-init". With [`super::Weights::random`] it gives a weights
+/// folder that exercises the whole pipeline without a training run.
+pub fn random_init_card(catalogue: &scenes::Catalogue, num_points: usize) -> ModelCard {
+    let objects = catalogue_objects(catalogue, None);
+    let k = objects.len();
+    let config = PoseNetConfig::cpu(num_points, k);
+    let mut card = ModelCard::new(
+        config.clone(),
+        Some(config.matching_refiner()),
+        objects,
+        Provenance {
+            source: "random-init".into(),
+            ..Default::default()
+        },
+    );
+    card.segmentation = Some(SegNetConfig::cpu(k + 1));
+    card
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

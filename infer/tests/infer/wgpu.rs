@@ -8,8 +8,14 @@ use burn::prelude::*;
 use burn::tensor::Distribution;
 use pam_infer::backend::test_wgpu_device as wgpu_device;
 use pam_infer::model::classify::{ClassifierConfig, DgcnnConfig, PointNetConfig};
-use pam_infer::pipeline::{ObjectHint, ObjectRequest, PixelBox, PoseEstimator};
+use pam_infer::pipeline::{
+    ObjectEstimate, ObjectHint, ObjectRequest, PixelBox, PoseEstimator, RgbdFrame,
+};
+use pam_infer::weights::Weights;
+use pam_infer::weights::card::random_init_card;
 use pam_infer::weights::named::copy_onto;
+use scenes::bop::BopSplit;
+use scenes::catalogue::{Catalogue, CatalogueOptions};
 
 use crate::common;
 use crate::pipeline::{estimator, frame};
@@ -53,6 +59,14 @@ fn the_densefusion_pipeline_on_wgpu_gives_flex_poses() {
     let a = flex.estimate(&frame, &requests);
     let b = wgpu.estimate(&frame, &requests);
     for (x, y) in a.iter().zip(&b) {
+        assert_same_pose(x, y);
+    }
+}
+
+/// Both backends estimated the object, to the same pose: rotations within 1e-4, translations
+/// within 0.1 mm (1e-4 m), confidences within 1e-4.
+fn assert_same_pose(x: &ObjectEstimate, y: &ObjectEstimate) {
+    {
         let (x, y) = (x.result.as_ref().unwrap(), y.result.as_ref().unwrap());
         assert_eq!(x.iterations, y.iterations);
         let (rx, ry) = (x.pose.r_row_major(), y.pose.r_row_major());
@@ -92,5 +106,78 @@ fn pointnet_and_dgcnn_with_pam_on_wgpu_give_flex_logits() {
         let a = values(net.forward(points.clone()));
         let b = values(on_gpu.forward(points.clone().to_device(&gpu)));
         assert_close(name, &a, &b, 1e-4);
+    }
+}
+
+/// A frame `pam-render` draws of the built-in objects, through the pipeline with the same
+/// random CPU-sized weights (and a SegNet) on both backends, the visible masks as hints.
+#[test]
+fn a_rendered_frame_through_the_pipeline_on_wgpu_gives_flex_poses() {
+    let gpu = wgpu_device();
+    let dir = tempfile::tempdir().unwrap();
+    pam_tests::render_builtin(dir.path(), [320, 240], 1, 1, 11);
+    let catalogue =
+        Catalogue::load(&dir.path().join("models"), &CatalogueOptions::default()).unwrap();
+    let card = random_init_card(&catalogue, 200);
+    let weights_dir = dir.path().join("weights");
+    Weights::random(card, 5, &Device::flex())
+        .save(&weights_dir)
+        .unwrap();
+    let flex = PoseEstimator::load(&weights_dir, Device::flex()).unwrap();
+    let wgpu = PoseEstimator::load(&weights_dir, gpu).unwrap();
+
+    let split = BopSplit::open(&dir.path().join("train_pbr")).unwrap();
+    let scene = split.scene(split.scene_ids().unwrap()[0]).unwrap();
+    let im_id = scene.image_ids()[0];
+    let frame = RgbdFrame::load_bop(&scene, im_id).unwrap();
+    let requests: Vec<ObjectRequest> = scene
+        .gt(im_id)
+        .iter()
+        .enumerate()
+        .map(|(gt_id, gt)| ObjectRequest {
+            obj_id: gt.obj_id,
+            hint: Some(ObjectHint::Mask(
+                scene.load_mask_visib(im_id, gt_id).unwrap(),
+            )),
+        })
+        .collect();
+    let (a, b) = (
+        flex.estimate(&frame, &requests),
+        wgpu.estimate(&frame, &requests),
+    );
+    let mut estimated = 0;
+    for (x, y) in a.iter().zip(&b) {
+        match (&x.result, &y.result) {
+            (Ok(_), Ok(_)) => {
+                assert_same_pose(x, y);
+                estimated += 1;
+            }
+            (Err(p), Err(q)) => assert_eq!(p, q, "object {}", x.obj_id),
+            _ => panic!(
+                "object {}: {:?} on flex, {:?} on wgpu",
+                x.obj_id, x.result, y.result
+            ),
+        }
+    }
+    assert!(estimated > 0, "no object of the frame was estimated");
+    // Without hints the SegNet finds the objects: the same answer on both backends.
+    let unhinted: Vec<ObjectRequest> = requests
+        .iter()
+        .map(|r| ObjectRequest {
+            obj_id: r.obj_id,
+            hint: None,
+        })
+        .collect();
+    let (a, b) = (
+        flex.estimate(&frame, &unhinted),
+        wgpu.estimate(&frame, &unhinted),
+    );
+    for (x, y) in a.iter().zip(&b) {
+        assert_eq!(
+            x.result.is_ok(),
+            y.result.is_ok(),
+            "object {} without a hint",
+            x.obj_id
+        );
     }
 }

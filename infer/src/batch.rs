@@ -61,6 +61,27 @@ pub fn split_images(split: &BopSplit, run: &SplitRun) -> Result<Vec<(u32, u32)>>
     Ok(images)
 }
 
+/// One request per annotated object of image `im_id`, in `scene_gt.json`'s order, each with
+/// the hint `masks` names (the visible mask, or the box of `scene_gt_info.json`).
+pub fn annotated_requests(
+    scene: &BopScene,
+    im_id: u32,
+    masks: MaskSource,
+    frame: &RgbdFrame,
+) -> Result<Vec<ObjectRequest>> {
+    scene
+        .gt(im_id)
+        .iter()
+        .enumerate()
+        .map(|(gt_id, gt)| {
+            Ok(ObjectRequest {
+                obj_id: gt.obj_id,
+                hint: Some(hint_for(scene, im_id, gt_id, masks, frame)?),
+            })
+        })
+        .collect()
+}
+
 fn hint_for(
     scene: &BopScene,
     im_id: u32,

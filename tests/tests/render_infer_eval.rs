@@ -5,8 +5,9 @@
 //! previous one wrote, with consistent ids, units and counts.
 
 use burn::prelude::*;
+use pam_infer::batch::{MaskSource, annotated_requests};
 use pam_infer::eval::{EvalOptions, evaluate};
-use pam_infer::pipeline::{ObjectHint, ObjectRequest, PoseEstimator, RgbdFrame};
+use pam_infer::pipeline::{ObjectRequest, PoseEstimator, RgbdFrame};
 use pam_infer::weights::Weights;
 use pam_infer::weights::card::random_init_card;
 use scenes::bop::{BopSplit, PoseEstimate, read_results, write_results};
@@ -35,17 +36,7 @@ fn rendered_dataset_goes_through_the_pipeline_and_the_evaluation() {
         let scene = split.scene(scene_id).unwrap();
         for im_id in scene.image_ids() {
             let frame = RgbdFrame::load_bop(&scene, im_id).unwrap();
-            let requests: Vec<ObjectRequest> = scene
-                .gt(im_id)
-                .iter()
-                .enumerate()
-                .map(|(gt_id, gt)| ObjectRequest {
-                    obj_id: gt.obj_id,
-                    hint: Some(ObjectHint::Mask(
-                        scene.load_mask_visib(im_id, gt_id).unwrap(),
-                    )),
-                })
-                .collect();
+            let requests = annotated_requests(&scene, im_id, MaskSource::Visib, &frame).unwrap();
             instances += requests.len();
             for out in estimator.estimate(&frame, &requests) {
                 match out.result {

@@ -7,6 +7,7 @@
 use burn::prelude::*;
 use burn::tensor::Distribution;
 use pam_infer::backend::test_wgpu_device as wgpu_device;
+use pam_infer::batch::{MaskSource, annotated_requests};
 use pam_infer::model::classify::{ClassifierConfig, DgcnnConfig, PointNetConfig};
 use pam_infer::pipeline::{
     ObjectEstimate, ObjectHint, ObjectRequest, PixelBox, PoseEstimator, RgbdFrame,
@@ -130,17 +131,7 @@ fn a_rendered_frame_through_the_pipeline_on_wgpu_gives_flex_poses() {
     let scene = split.scene(split.scene_ids().unwrap()[0]).unwrap();
     let im_id = scene.image_ids()[0];
     let frame = RgbdFrame::load_bop(&scene, im_id).unwrap();
-    let requests: Vec<ObjectRequest> = scene
-        .gt(im_id)
-        .iter()
-        .enumerate()
-        .map(|(gt_id, gt)| ObjectRequest {
-            obj_id: gt.obj_id,
-            hint: Some(ObjectHint::Mask(
-                scene.load_mask_visib(im_id, gt_id).unwrap(),
-            )),
-        })
-        .collect();
+    let requests = annotated_requests(&scene, im_id, MaskSource::Visib, &frame).unwrap();
     let (a, b) = (
         flex.estimate(&frame, &requests),
         wgpu.estimate(&frame, &requests),

@@ -13,6 +13,8 @@
 #   PAM_QUICK=1  one network size and one repetition per figure (a dry run)
 #
 # Offline: the build needs the crates in cargo's cache or vendored (`cargo fetch` beforehand).
+# The DenseFusion fixture tests read ../shared beside the checkout, or $PAM_SHARED; without
+# it they say they skip (and fail under CI=true).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 

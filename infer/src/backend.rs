@@ -86,28 +86,6 @@ pub fn device(name: Option<&str>) -> Result<Device> {
     }
 }
 
-/// Devices from a comma-separated list of names (`wgpu:0,wgpu:1`); an empty entry or a
-/// repeated device is an error.
-pub fn devices(list: &str) -> Result<Vec<Device>> {
-    let names: Vec<&str> = list.split(',').map(str::trim).collect();
-    let mut parsed = Vec::with_capacity(names.len());
-    for name in &names {
-        if name.is_empty() {
-            return Err(InferError::Invalid(format!(
-                "devices `{list}`: an empty entry; expected names separated by commas"
-            )));
-        }
-        let b = BackendName::parse(name)?;
-        if parsed.contains(&b) {
-            return Err(InferError::Invalid(format!(
-                "devices `{list}`: `{name}` is listed twice; each device once"
-            )));
-        }
-        parsed.push(b);
-    }
-    names.iter().map(|name| device(Some(name))).collect()
-}
-
 /// The CPU device the jobs without a `--device` option run on (the quickstart, parameter
 /// counts, benchmarks): flex where compiled in, else burn's default (ndarray in a
 /// `--no-default-features --features ndarray` build).
@@ -263,15 +241,6 @@ mod tests {
                 "{err}"
             );
         }
-    }
-
-    #[test]
-    fn a_device_list_refuses_empty_and_repeated_entries() {
-        assert!(devices("flex").is_ok() || !cfg!(feature = "flex"));
-        let err = devices("wgpu:0,,wgpu:1").unwrap_err().to_string();
-        assert!(err.contains("empty entry"), "{err}");
-        let err = devices("wgpu:0, wgpu:0").unwrap_err().to_string();
-        assert!(err.contains("listed twice"), "{err}");
     }
 
     /// The adapter `$PAM_TEST_BACKEND` (or plain `wgpu`) runs on, printed; none is a failure.

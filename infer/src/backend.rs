@@ -86,6 +86,25 @@ pub fn device(name: Option<&str>) -> Result<Device> {
     }
 }
 
+/// The devices of a comma-separated list of names (`wgpu:0,wgpu:1`), for data-parallel
+/// training. A name listed twice is an error: one device would hold two copies.
+pub fn devices(list: &str) -> Result<Vec<Device>> {
+    let names: Vec<&str> = list.split(',').map(str::trim).collect();
+    if names.iter().any(|n| n.is_empty()) {
+        return Err(InferError::Invalid(format!(
+            "devices `{list}`: expected backend names separated by commas, such as wgpu:0,wgpu:1"
+        )));
+    }
+    for (i, name) in names.iter().enumerate() {
+        if names[..i].contains(name) {
+            return Err(InferError::Invalid(format!(
+                "devices `{list}`: `{name}` is listed twice; expected each device once"
+            )));
+        }
+    }
+    names.iter().map(|n| device(Some(n))).collect()
+}
+
 /// The CPU device the jobs without a `--device` option run on (the quickstart, parameter
 /// counts, benchmarks): flex where compiled in, else burn's default (ndarray in a
 /// `--no-default-features --features ndarray` build).
@@ -241,6 +260,20 @@ mod tests {
                 "{err}"
             );
         }
+    }
+
+    #[test]
+    fn a_device_list_rejects_repeats_and_empty_names() {
+        for (list, says) in [
+            ("flex,flex", "listed twice"),
+            ("flex,", "separated by commas"),
+            ("flex,cuda", "`cuda`"),
+        ] {
+            let err = devices(list).unwrap_err().to_string();
+            assert!(err.contains(says), "{list}: {err}");
+        }
+        #[cfg(feature = "flex")]
+        assert_eq!(devices(" flex ").unwrap(), vec![Device::flex()]);
     }
 
     /// The adapter `$PAM_TEST_BACKEND` (or plain `wgpu`) runs on, printed; none is a failure.

@@ -86,7 +86,8 @@ pub fn run_ablation(
         let resume = dir.join(CONFIG_FILE).is_file();
         tracing::info!("ablation: {} ({:?}, r = {})", v.name, v.paths, v.reduction);
         let parameters = trainable_params(&config.estimator.init(&pam_infer::backend::cpu()));
-        let summary = run_pose_training(config, data, &dir, resume, device.clone(), progress)?;
+        let summary =
+            run_pose_training(config, data, &dir, resume, vec![device.clone()], progress)?;
         results.push(VariantResult {
             variant: v.clone(),
             parameters,

@@ -27,6 +27,10 @@ Examples:
   pam-train pose --data lm/train --val lm/test --models lm/models --preset linemod \\
             --device wgpu --out runs/lm
 
+  # data-parallel on two GPUs: each takes its own batch, one optimiser step for both
+  pam-train pose --data lm/train --val lm/test --models lm/models --preset linemod \\
+            --devices wgpu:0,wgpu:1 --out runs/lm-2gpu
+
   # no dataset on disk: frames rendered on the fly by background threads
   pam-train pose --format online --frames 20000 --preset quick --out runs/online
 

@@ -208,7 +208,7 @@ pub fn run_quickstart(q: &Quickstart) -> Result<QuickstartReport> {
         inputs: vec![train_split.display().to_string()],
     };
     let device = pam_infer::backend::cpu().autodiff();
-    let training = run_pose_training(config, &data, &run_dir, resume, device, q.progress)?;
+    let training = run_pose_training(config, &data, &run_dir, resume, vec![device], q.progress)?;
     let weights_dir = run_dir.join("best");
 
     tracing::info!("quickstart 3/5: estimating the test poses with pam-infer");

@@ -1,6 +1,6 @@
 //! Training on wgpu against flex, from the same weights and the same samples: the CPU-sized
-//! PAM estimator's step (loss, every gradient, the weights after a `FusedAdam` step) and a
-//! SegNet step. The wgpu device is `$PAM_TEST_BACKEND` when it names one (`wgpu:cpu` for
+//! PAM estimator's step (loss, every gradient, the weights after a `FusedAdam` step), a
+//! SegNet step, and data-parallel training on two devices against one. The wgpu device is `$PAM_TEST_BACKEND` when it names one (`wgpu:cpu` for
 //! Mesa's lavapipe, as CI runs it), else `wgpu`; its adapter is printed. Without an adapter
 //! the tests fail: a `--features wgpu` test run is a request to test the GPU path.
 //!
@@ -20,7 +20,7 @@ use pam_infer::weights::named::{HostTensor, collect, copy_onto};
 
 use crate::bench::synthetic_batch as samples;
 use crate::data::stack_tensors;
-use crate::pose::trainer::batch_loss;
+use crate::pose::steps::batch_loss;
 use crate::seg::config::SegTrainingConfig;
 use crate::seg::data::SegSample;
 use crate::seg::trainer::SegTrainer;
@@ -274,4 +274,96 @@ fn a_segnet_step_on_wgpu_matches_flex() {
 fn wgpu_tensors_take_burns_own_convolution() {
     let x = Tensor::<4>::zeros([1, 2, 3, 3], &wgpu_device().autodiff());
     assert!(!pam_infer::model::conv_grad::on_autodiff_flex(&x));
+}
+
+/// Every float parameter's entry in `grads` in visiting order (`None` where it has none).
+struct ParamsGradients<'a> {
+    grads: &'a GradientsParams,
+    out: Vec<Option<Vec<f32>>>,
+}
+
+impl ModuleVisitor for ParamsGradients<'_> {
+    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+        let grad = self.grads.get::<D>(param.id).map(|g| {
+            g.into_data()
+                .convert::<f32>()
+                .try_to_vec::<f32>()
+                .expect("f32 gradient")
+        });
+        self.out.push(grad);
+    }
+}
+
+/// The base estimator's gradient summed over three batches on `devices`, data-parallel.
+fn data_parallel_gradient(devices: Vec<Device>) -> Vec<Option<Vec<f32>>> {
+    let net = PoseNetConfig::cpu(24, 2)
+        .with_crop_scale(1.0)
+        .with_sites(Vec::new());
+    let s = samples(&net);
+    let config = crate::pose::PoseTrainingConfig::new(
+        "test".into(),
+        net.clone(),
+        net.matching_refiner(),
+        crate::data::SampleOptions {
+            num_points: 24,
+            num_model_points: 30,
+            crop_scale: 1.0,
+            ..crate::data::SampleOptions::ycb()
+        },
+    )
+    .with_accumulation(100);
+    // The initialisation draws from the process's generator, which other tests share.
+    let _rng = pam_infer::device_rng::turn();
+    let mut trainer = crate::pose::PoseTrainer::on_devices(config, devices).unwrap();
+    trainer.seed_epoch(1);
+    let units: Vec<&[crate::data::PoseSample]> = (0..3).map(|i| &s[i..i + 1]).collect();
+    trainer.train_batches(&units);
+    let grads = trainer.take_estimator_grads();
+    let estimator = trainer.estimator();
+    let mut list = ParamsGradients {
+        grads: &grads,
+        out: Vec::new(),
+    };
+    estimator.visit(&mut list);
+    list.out
+}
+
+/// Training data-parallel on two devices, the wgpu device under test and a second one
+/// (wgpu's default adapter, a second lavapipe device in CI; flex where the device under
+/// test is that default), sums the same gradient as the wgpu device alone: every parameter's
+/// within 1e-3 of its tensor's largest element.
+#[test]
+fn data_parallel_training_on_two_devices_sums_one_devices_gradient() {
+    use burn::tensor::DeviceKind;
+    let first = wgpu_device().autodiff();
+    let default = Device::wgpu(DeviceKind::DefaultDevice).autodiff();
+    let second = if first == default {
+        Device::flex().autodiff()
+    } else {
+        default
+    };
+    eprintln!("data-parallel on {first:?} and {second:?}");
+    let one = data_parallel_gradient(vec![first.clone()]);
+    let two = data_parallel_gradient(vec![first, second]);
+    assert_eq!(one.len(), two.len());
+    let mut compared = 0;
+    let mut worst = 0.0f32;
+    for (k, (a, b)) in one.iter().zip(&two).enumerate() {
+        match (a, b) {
+            (Some(a), Some(b)) => {
+                assert_close(&format!("gradient {k}"), a, b, 1e-3);
+                let scale = a.iter().fold(0.0f32, |m, x| m.max(x.abs()));
+                let diff = a
+                    .iter()
+                    .zip(b)
+                    .fold(0.0f32, |m, (x, y)| m.max((x - y).abs()));
+                worst = worst.max(diff / scale.max(f32::MIN_POSITIVE));
+                compared += 1;
+            }
+            (None, None) => {}
+            _ => panic!("gradient {k}: on one run only"),
+        }
+    }
+    assert!(compared >= 30, "only {compared} parameters have gradients");
+    eprintln!("largest difference: {worst:e} of a tensor's largest element");
 }

@@ -61,13 +61,57 @@ impl Pointwise {
 
 /// PyTorch's `Dropout2d`: zeroes whole channels of `[B, C, H, W]` with probability `p` and scales
 /// the rest by `1 / (1 - p)`. Only active while training (on an autodiff device); the identity
-/// otherwise, as in PyTorch's eval mode.
+/// otherwise, as in PyTorch's eval mode. The channel mask comes from the calling thread's
+/// [`dropout_stream`] when one is open, else from the device's generator.
 pub fn dropout2d(x: Tensor<4>, p: f64) -> Tensor<4> {
     if p <= 0.0 || !x.device().is_autodiff() {
         return x;
     }
     let [b, c, _, _] = x.dims();
     let keep = 1.0 - p;
-    let mask = Tensor::<4>::random([b, c, 1, 1], Distribution::Bernoulli(keep), &x.device());
+    let device = x.device();
+    let mask = match stream_mask(b * c, keep) {
+        Some(bits) => Tensor::<4>::from_data(TensorData::new(bits, [b, c, 1, 1]), &device),
+        None => Tensor::<4>::random([b, c, 1, 1], Distribution::Bernoulli(keep), &device),
+    };
     x * mask / keep
+}
+
+thread_local! {
+    static DROPOUT_STREAM: std::cell::RefCell<Option<rand_chacha::ChaCha8Rng>> =
+        const { std::cell::RefCell::new(None) };
+}
+
+/// Runs `f` with the thread's dropout masks drawn on the host from a generator seeded with
+/// `seed`, then restores the previous stream. A training step that opens one per unit of work
+/// draws the same masks whichever device or thread runs it, and whatever ran before it: the
+/// device generators are global to a backend and shared by every thread using it.
+pub fn dropout_stream<R>(seed: u64, f: impl FnOnce() -> R) -> R {
+    use rand::SeedableRng;
+    let previous = DROPOUT_STREAM.with(|s| {
+        s.borrow_mut()
+            .replace(rand_chacha::ChaCha8Rng::seed_from_u64(seed))
+    });
+    // Restored on unwind too, so a panicking step leaves no stream behind.
+    struct Restore(Option<rand_chacha::ChaCha8Rng>);
+    impl Drop for Restore {
+        fn drop(&mut self) {
+            let previous = self.0.take();
+            DROPOUT_STREAM.with(|s| *s.borrow_mut() = previous);
+        }
+    }
+    let _restore = Restore(previous);
+    f()
+}
+
+/// `n` Bernoulli(`keep`) draws as 0.0 / 1.0 from the open stream, if any.
+fn stream_mask(n: usize, keep: f64) -> Option<Vec<f32>> {
+    use rand::RngExt;
+    DROPOUT_STREAM.with(|s| {
+        s.borrow_mut().as_mut().map(|rng| {
+            (0..n)
+                .map(|_| f32::from(u8::from(rng.random_bool(keep))))
+                .collect()
+        })
+    })
 }

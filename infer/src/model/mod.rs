@@ -21,6 +21,7 @@ pub mod segnet;
 pub mod sites;
 
 pub use fusion::FusionConfig;
+pub use layers::dropout_stream;
 pub use pam::{PamConfig, PamPaths};
 pub use posenet::{PoseNet, PoseNetConfig, PoseOutput};
 pub use psp::EncoderConfig;

@@ -142,6 +142,11 @@ pub struct PoseArgs {
     /// (a CPU Vulkan driver), where compiled in.
     #[arg(long)]
     pub device: Option<String>,
+    /// Data-parallel training on several devices, comma-separated (wgpu:0,wgpu:1): each takes
+    /// its own batch of a step, the gradients are summed on the first, which steps the
+    /// optimiser. The result is one device's for the same samples up to float rounding.
+    #[arg(long, conflicts_with = "device")]
+    pub devices: Option<String>,
     /// Threads that prepare samples (0: on the training thread).
     #[arg(long, default_value_t = 1)]
     pub workers: usize,
@@ -539,7 +544,13 @@ pub fn run(args: PoseArgs) -> Result<()> {
         return super::restarts::run(&args);
     }
     let p = prepare(&args)?;
-    let device = pam_infer::backend::device(args.device.as_deref())?.autodiff();
+    let devices: Vec<_> = match &args.devices {
+        Some(list) => pam_infer::backend::devices(list)?,
+        None => vec![pam_infer::backend::device(args.device.as_deref())?],
+    }
+    .into_iter()
+    .map(|d| d.autodiff())
+    .collect();
     eprintln!(
         "training {} objects on {} items ({} validation) with the {} config into {}",
         p.table.len(),
@@ -554,7 +565,7 @@ pub fn run(args: PoseArgs) -> Result<()> {
         &p.data(),
         &args.out,
         args.resume,
-        device,
+        devices,
         progress,
     )?;
     eprint!("{}", summary.table());

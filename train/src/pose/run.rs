@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 
 use super::config::PoseTrainingConfig;
 use super::trainer::{PoseTrainer, SampleStats};
-use crate::data::{Loader, ObjectTable, SizeBatcher};
+use crate::data::{Loader, ObjectTable, PoseSample, SizeBatcher};
 use crate::error::Result;
 use crate::run_dir::RunDir;
 use crate::schedule::{Phase, Schedule};
@@ -109,6 +109,22 @@ impl EpochTotals {
     }
 }
 
+/// Trains the queued batches, one per device at a time, and empties the queue.
+fn train_queued(
+    trainer: &mut PoseTrainer,
+    queue: &mut Vec<Vec<PoseSample>>,
+    totals: &mut EpochTotals,
+    pb: &indicatif::ProgressBar,
+    t0: Instant,
+) {
+    if queue.is_empty() {
+        return;
+    }
+    let batches: Vec<&[PoseSample]> = queue.iter().map(Vec::as_slice).collect();
+    totals.add(&trainer.train_batches(&batches), pb, t0);
+    queue.clear();
+}
+
 /// The inputs of a run besides its config.
 pub struct PoseRunData<'a> {
     pub train: &'a Loader,
@@ -121,13 +137,14 @@ pub struct PoseRunData<'a> {
 }
 
 /// Trains from `config` into `out`, or continues the run there when `resume` (with the run's
-/// saved config, except `epochs`, taken from `config`).
+/// saved config, except `epochs`, taken from `config`), data-parallel on `devices` when there
+/// are several ([`PoseTrainer::on_devices`]).
 pub fn run_pose_training(
     config: PoseTrainingConfig,
     data: &PoseRunData<'_>,
     out: &Path,
     resume: bool,
-    device: burn::prelude::Device,
+    devices: Vec<burn::prelude::Device>,
     progress: bool,
 ) -> Result<PoseRunSummary> {
     // A config the trainer would refuse leaves no run folder behind.
@@ -141,7 +158,7 @@ pub fn run_pose_training(
     } else {
         (RunDir::create(out, &config)?, config)
     };
-    let mut trainer = PoseTrainer::new(config.clone(), device)?;
+    let mut trainer = PoseTrainer::on_devices(config.clone(), devices)?;
     let mut start = 1;
     let mut samples_seen = 0u64;
     if resume && let Some((epoch, dir, state)) = run.latest_checkpoint::<CheckpointState>()? {
@@ -177,6 +194,8 @@ pub fn run_pose_training(
         let mut skipped = 0usize;
         let mut taken = 0usize;
         let mut batcher = SizeBatcher::new(config.batch_size);
+        // Full batches wait here until every device has one.
+        let mut queue: Vec<Vec<PoseSample>> = Vec::new();
         // An epoch is `repeat_epoch` passes, each its own seeded shuffle (LineMod: 20).
         'passes: for pass in 0..config.repeat_epoch {
             let pass_id = ((epoch - 1) * config.repeat_epoch + pass) as u64;
@@ -188,15 +207,17 @@ pub fn run_pose_training(
                 let loaded = item?;
                 taken += 1;
                 if let Some(batch) = batcher.push(loaded.sample) {
-                    totals.add(&trainer.train_batch(&batch), &pb, t0);
+                    queue.push(batch);
+                    if queue.len() == trainer.device_count() {
+                        train_queued(&mut trainer, &mut queue, &mut totals, &pb, t0);
+                    }
                 }
             }
             skipped += items.skipped();
         }
         // The partial batches of the epoch's last samples, so every epoch trains on all it took.
-        for batch in batcher.drain() {
-            totals.add(&trainer.train_batch(&batch), &pb, t0);
-        }
+        queue.extend(batcher.drain());
+        train_queued(&mut trainer, &mut queue, &mut totals, &pb, t0);
         let (loss_sum, dist_sum, done) = (totals.loss, totals.distance_m, totals.samples);
         trainer.step();
         pb.finish_and_clear();

@@ -5,15 +5,19 @@
 
 use std::path::Path;
 
-use burn::optim::{GradientsAccumulator, GradientsParams, ModuleOptimizer};
+use burn::optim::{GradientsAccumulator, ModuleOptimizer};
 use burn::prelude::*;
-use pam_infer::model::{PoseNet, PoseOutput, PoseRefineNet};
+use pam_infer::model::dropout_stream;
+use pam_infer::model::{PoseNet, PoseRefineNet};
 use pam_infer::weights::native::{load_module, save_module};
 
 use super::config::PoseTrainingConfig;
-use crate::data::{PoseSample, PoseTensors, stack_tensors};
+use super::replicas::{Replicas, run_parallel};
+pub use super::steps::SampleStats;
+use super::steps::{LossSettings, estimator_unit, frozen_estimate, refiner_unit, scalar};
+use crate::data::PoseSample;
 use crate::error::{Result, TrainError};
-use crate::loss::{estimator_loss, refiner_loss};
+use crate::loss::refiner_loss;
 use crate::param_ids::with_path_ids;
 use crate::schedule::{Phase, Schedule, Transition};
 
@@ -21,26 +25,13 @@ const ESTIMATOR_FILE: &str = "estimator.safetensors";
 const REFINER_FILE: &str = "refiner.safetensors";
 const OPTIMIZER_FILE: &str = "optimizer.bpk";
 
-/// What one sample gave: the loss and the distance of its most confident hypothesis (after
-/// the refinement iterations in the refiner phase), metres.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SampleStats {
-    pub loss: f64,
-    pub distance_m: f64,
-}
-
-/// What [`PoseTrainer::frozen_estimate`] gives the refiner steps (no autodiff).
-struct FrozenEstimate {
-    loss: crate::loss::EstimatorLoss,
-    embedding: Tensor<3>,
-    class: Tensor<1, Int>,
-    model_points: Tensor<3>,
-}
-
 /// The networks, the optimiser and the schedule of one run.
 pub struct PoseTrainer {
     config: PoseTrainingConfig,
+    /// The device the networks, their gradients and the optimiser live on.
     device: Device,
+    /// Copies of the networks on the other devices of a data-parallel run.
+    replicas: Replicas,
     estimator: PoseNet,
     refiner: PoseRefineNet,
     optim: ModuleOptimizer,
@@ -49,29 +40,46 @@ pub struct PoseTrainer {
     /// Samples accumulated since the last optimiser step.
     pending: usize,
     schedule: Schedule,
-}
-
-fn scalar(t: Tensor<1>) -> f64 {
-    t.into_scalar::<f32>() as f64
+    /// The epoch [`seed_epoch`](Self::seed_epoch) named and the units of work trained in it:
+    /// the key of each unit's dropout stream.
+    epoch: usize,
+    units: u64,
 }
 
 impl PoseTrainer {
     /// Fresh networks on `device` (an autodiff device), initialised from the config's seed.
     pub fn new(config: PoseTrainingConfig, device: Device) -> Result<Self> {
+        Self::on_devices(config, vec![device])
+    }
+
+    /// Fresh networks, initialised from the config's seed, trained data-parallel on
+    /// `devices` (autodiff devices; the first holds the networks and the optimiser). Each
+    /// device takes one unit of work at a time (an estimator batch, a refiner sample), and
+    /// the result is one device's for the same samples up to float rounding, except the
+    /// BatchNorm running statistics, which follow the first device's units (as PyTorch's
+    /// DistributedDataParallel keeps rank 0's buffers).
+    pub fn on_devices(config: PoseTrainingConfig, devices: Vec<Device>) -> Result<Self> {
         config.check()?;
-        if !device.is_autodiff() {
+        let Some(device) = devices.first().cloned() else {
             return Err(TrainError::Invalid(
-                "training needs an autodiff device (Device::flex().autodiff())".into(),
+                "training needs at least one device".into(),
             ));
+        };
+        if let Some(d) = devices.iter().find(|d| !d.is_autodiff()) {
+            return Err(TrainError::Invalid(format!(
+                "training needs autodiff devices (Device::flex().autodiff()); {d:?} is not one"
+            )));
         }
         device.seed(config.seed);
         let estimator = with_path_ids(config.estimator.init(&device), "estimator");
         let refiner = with_path_ids(config.refiner.init(&device), "refiner");
+        let replicas = Replicas::new(devices[1..].to_vec(), &config);
         let schedule = Schedule::new(config.learning_rate, config.w);
         let optim = adam(&config);
         Ok(PoseTrainer {
             config,
             device,
+            replicas,
             estimator,
             refiner,
             optim,
@@ -79,6 +87,8 @@ impl PoseTrainer {
             refiner_grads: GradientsAccumulator::new(),
             pending: 0,
             schedule,
+            epoch: 0,
+            units: 0,
         })
     }
 
@@ -90,8 +100,14 @@ impl PoseTrainer {
         &self.schedule
     }
 
+    /// The device holding the networks and the optimiser.
     pub fn device(&self) -> &Device {
         &self.device
+    }
+
+    /// Devices training side by side (1 unless data-parallel).
+    pub fn device_count(&self) -> usize {
+        1 + self.replicas.len()
     }
 
     /// Samples whose gradients wait for the next optimiser step.
@@ -109,13 +125,24 @@ impl PoseTrainer {
         self.refiner.valid()
     }
 
-    /// Seeds the device's generator (dropout) for an epoch, so that an epoch's randomness does
-    /// not depend on where an earlier process stopped.
-    pub fn seed_epoch(&self, epoch: usize) {
-        self.device.seed(crate::data::seeds::derive_seed(
-            self.config.seed,
-            &[0xd70, epoch as u64],
-        ));
+    /// Starts epoch `epoch`: each unit of work after this draws its dropout masks from a
+    /// stream keyed by (seed, epoch, the unit's place in the epoch), so an epoch's randomness
+    /// depends neither on where an earlier process stopped nor on the devices.
+    pub fn seed_epoch(&mut self, epoch: usize) {
+        self.epoch = epoch;
+        self.units = 0;
+    }
+
+    fn unit_seed(&self, unit: u64) -> u64 {
+        crate::data::seeds::derive_seed(self.config.seed, &[0xd70, self.epoch as u64, unit])
+    }
+
+    fn settings(&self) -> LossSettings {
+        LossSettings {
+            w: self.schedule.w,
+            centroid_weight: self.config.centroid_loss_weight,
+            refine_iterations: self.config.refine_iterations,
+        }
     }
 
     /// One training sample: forward, loss, backward, and an optimiser step every
@@ -133,75 +160,88 @@ impl PoseTrainer {
     /// # Panics
     /// When `samples` is empty or mixes crop sizes.
     pub fn train_batch(&mut self, samples: &[PoseSample]) -> Vec<SampleStats> {
-        match self.schedule.phase {
-            Phase::Estimator => self.estimator_batch(samples),
-            Phase::Refiner => samples.iter().map(|s| self.refiner_sample(s)).collect(),
-        }
+        self.train_batches(&[samples])
     }
 
-    fn estimator_batch(&mut self, samples: &[PoseSample]) -> Vec<SampleStats> {
-        let t = stack_tensors(samples, &self.device);
-        let out = self.estimator.forward(
-            t.image.clone(),
-            t.points.clone(),
-            t.choose.clone(),
-            t.class.clone(),
-        );
-        let (loss, stats) = batch_loss(
-            &out,
-            &t,
-            samples,
-            self.schedule.w,
-            self.config.centroid_loss_weight,
-        );
-        let grads = GradientsParams::from_grads(loss.backward(), &self.estimator);
-        self.estimator_grads.accumulate(&self.estimator, grads);
-        self.pending += samples.len();
-        if self.pending >= self.config.accumulation {
-            self.step();
+    /// Batches as [`train_batch`](Self::train_batch) takes them, in order, one per device at
+    /// a time: the same result as calling it on each in turn (up to float rounding on
+    /// several devices), in a fraction of the time on several. Stats come in sample order.
+    pub fn train_batches(&mut self, batches: &[&[PoseSample]]) -> Vec<SampleStats> {
+        let (units, threshold): (Vec<&[PoseSample]>, usize) = match self.schedule.phase {
+            Phase::Estimator => (batches.to_vec(), self.config.accumulation),
+            Phase::Refiner => (
+                batches
+                    .iter()
+                    .flat_map(|b| b.iter().map(std::slice::from_ref))
+                    .collect(),
+                self.config.refine_accumulation,
+            ),
+        };
+        let mut stats = Vec::new();
+        let mut rest = units.as_slice();
+        while !rest.is_empty() {
+            // A group ends at the unit that brings an optimiser step.
+            let mut take = 0;
+            let mut pending = self.pending;
+            while take < rest.len() && take < self.device_count() {
+                pending += rest[take].len();
+                take += 1;
+                if pending >= threshold {
+                    break;
+                }
+            }
+            let (group, tail) = rest.split_at(take);
+            rest = tail;
+            stats.extend(self.train_group(group));
+            if self.pending >= threshold {
+                self.step();
+            }
         }
         stats
     }
 
-    fn refiner_sample(&mut self, sample: &PoseSample) -> SampleStats {
-        let e = self.frozen_estimate(sample);
-        let ad = |x: Tensor<3>| x.autodiff();
-        let emb = ad(e.embedding);
-        let class = e.class.autodiff();
-        let model_points = ad(e.model_points);
-        let l = e.loss;
-        let (mut points, mut target) = (ad(l.new_points), ad(l.new_target));
-        let mut last = SampleStats {
-            loss: 0.0,
-            distance_m: scalar(l.distance_m),
-        };
-        for _ in 0..self.config.refine_iterations {
-            let (q, tr) = self
-                .refiner
-                .forward(points.clone(), emb.clone(), class.clone());
-            let r = refiner_loss(
-                q,
-                tr,
-                model_points.clone(),
-                target,
-                points,
-                sample.symmetric,
-            );
-            let d = scalar(r.loss.clone());
-            last = SampleStats {
-                loss: d,
-                distance_m: d,
-            };
-            let grads = GradientsParams::from_grads(r.loss.backward(), &self.refiner);
-            self.refiner_grads.accumulate(&self.refiner, grads);
-            points = r.new_points;
-            target = r.new_target;
+    /// Units of work, one per device, their gradients summed onto the first device in order.
+    fn train_group(&mut self, group: &[&[PoseSample]]) -> Vec<SampleStats> {
+        let seeds: Vec<u64> = (0..group.len() as u64)
+            .map(|i| self.unit_seed(self.units + i))
+            .collect();
+        self.units += group.len() as u64;
+        self.pending += group.iter().map(|u| u.len()).sum::<usize>();
+        let s = self.settings();
+        let extra = group.len() - 1;
+        let main = &self.device;
+        match self.schedule.phase {
+            Phase::Estimator => {
+                let mut nets = vec![(&self.estimator, main)];
+                nets.extend(self.replicas.estimators(&self.estimator, extra));
+                let out = run_parallel(group.len(), |i| {
+                    let (net, device) = nets[i];
+                    dropout_stream(seeds[i], || estimator_unit(net, group[i], device, s))
+                });
+                let mut stats = Vec::new();
+                for (grads, st) in out {
+                    let grads = grads.to_device(main, &self.estimator);
+                    self.estimator_grads.accumulate(&self.estimator, grads);
+                    stats.extend(st);
+                }
+                stats
+            }
+            Phase::Refiner => {
+                let mut nets = vec![(&self.estimator, &self.refiner, main)];
+                nets.extend(self.replicas.both(&self.estimator, &self.refiner, extra));
+                let out = run_parallel(group.len(), |i| {
+                    let (e, r, device) = nets[i];
+                    dropout_stream(seeds[i], || refiner_unit(e, r, &group[i][0], device, s))
+                });
+                let mut stats = Vec::new();
+                for (grads, st) in out {
+                    let grads = grads.to_device(main, &self.refiner);
+                    self.refiner_grads.accumulate(&self.refiner, grads);
+                    stats.push(st);
+                }
+                stats
+            }
         }
-        self.pending += 1;
-        if self.pending >= self.config.refine_accumulation {
-            self.step();
-        }
-        last
     }
 
     /// Applies the accumulated gradients (also called at the end of an epoch, so that no
@@ -215,43 +255,21 @@ impl PoseTrainer {
             Phase::Estimator => {
                 let grads = self.estimator_grads.grads();
                 self.estimator = self.optim.step(lr, self.estimator.clone(), grads);
+                self.replicas.estimator_stepped();
             }
             Phase::Refiner => {
                 let grads = self.refiner_grads.grads();
                 self.refiner = self.optim.step(lr, self.refiner.clone(), grads);
+                self.replicas.refiner_stepped();
             }
         }
         self.pending = 0;
     }
 
-    /// The estimator without autodiff and in eval mode (no dropout) on one sample, with its
-    /// loss: the refiner's input while it trains, and every validation.
-    fn frozen_estimate(&self, sample: &PoseSample) -> FrozenEstimate {
-        let t = sample.tensors(&self.device.clone().inner());
-        let out =
-            self.estimator
-                .valid()
-                .forward(t.image, t.points.clone(), t.choose, t.class.clone());
-        let loss = estimator_loss(
-            &out,
-            t.points,
-            t.model_points.clone(),
-            t.target,
-            self.schedule.w,
-            sample.symmetric,
-        );
-        FrozenEstimate {
-            loss,
-            embedding: out.embedding,
-            class: t.class,
-            model_points: t.model_points,
-        }
-    }
-
     /// The distance (metres) of one validation sample: the estimator's most confident
     /// hypothesis, refined `refine_iterations` times once the refiner trains. No autodiff.
     pub fn validate_sample(&self, sample: &PoseSample) -> f64 {
-        let e = self.frozen_estimate(sample);
+        let e = frozen_estimate(&self.estimator, sample, &self.device, self.schedule.w);
         let l = e.loss;
         if self.schedule.phase == Phase::Estimator {
             return scalar(l.distance_m);
@@ -291,6 +309,13 @@ impl PoseTrainer {
         t
     }
 
+    /// The estimator gradients summed since the last step, taken out (for the wgpu tests).
+    #[cfg(all(test, feature = "wgpu"))]
+    pub(crate) fn take_estimator_grads(&mut self) -> burn::optim::GradientsParams {
+        self.pending = 0;
+        self.estimator_grads.grads()
+    }
+
     /// Writes the networks and the optimiser state into `dir`.
     pub fn save(&self, dir: &Path) -> Result<()> {
         save_module(&self.estimator, &dir.join(ESTIMATOR_FILE))?;
@@ -313,47 +338,11 @@ impl PoseTrainer {
             .map_err(|e| TrainError::Invalid(format!("{}: {e:?}", path.display())))?;
         self.estimator_grads = GradientsAccumulator::new();
         self.refiner_grads = GradientsAccumulator::new();
+        self.replicas.estimator_stepped();
+        self.replicas.refiner_stepped();
         self.schedule = schedule;
         Ok(())
     }
-}
-
-/// The sum over the batch of each sample's estimator loss (plus `centroid_weight` times its
-/// centroid term), `[1]`, and each sample's stats.
-pub(crate) fn batch_loss(
-    out: &PoseOutput,
-    t: &PoseTensors,
-    samples: &[PoseSample],
-    w: f64,
-    centroid_weight: f64,
-) -> (Tensor<1>, Vec<SampleStats>) {
-    let mut total: Option<Tensor<1>> = None;
-    let mut stats = Vec::with_capacity(samples.len());
-    for (i, sample) in samples.iter().enumerate() {
-        let row = |x: &Tensor<3>| x.clone().slice(i..i + 1);
-        let l = estimator_loss(
-            &out.item(i),
-            row(&t.points),
-            row(&t.model_points),
-            row(&t.target),
-            w,
-            sample.symmetric,
-        );
-        let loss = if centroid_weight > 0.0 {
-            l.loss + l.centroid_m * centroid_weight
-        } else {
-            l.loss
-        };
-        stats.push(SampleStats {
-            loss: scalar(loss.clone()),
-            distance_m: scalar(l.distance_m),
-        });
-        total = Some(match total {
-            Some(sum) => sum + loss,
-            None => loss,
-        });
-    }
-    (total.expect("batch_loss: no samples"), stats)
 }
 
 fn adam(config: &PoseTrainingConfig) -> ModuleOptimizer {
@@ -364,6 +353,8 @@ fn adam(config: &PoseTrainingConfig) -> ModuleOptimizer {
 mod tests {
     use super::*;
     use crate::bench::synthetic_batch as samples;
+    use crate::data::stack_tensors;
+    use crate::pose::steps::batch_loss;
     use pam_infer::model::PoseNetConfig;
 
     /// A batch's forward pass gives each sample what it gets alone, and the gradient of the
@@ -449,5 +440,74 @@ mod tests {
         assert_eq!(trainer.pending, 3, "3 of 4: no step yet");
         trainer.train_batch(&s[..1]);
         assert_eq!(trainer.pending, 0, "the fourth sample steps");
+    }
+
+    /// Five units through `devices` (one device listed `n` times: each copy a network of its
+    /// own, each on its own thread) from the same seed, accumulation 3: the stats and the
+    /// trained network's weights, and the weights it started from.
+    fn train_on(
+        devices: Vec<Device>,
+        refine: bool,
+    ) -> (Vec<SampleStats>, Vec<Vec<f32>>, Vec<Vec<f32>>) {
+        let net = PoseNetConfig::cpu(24, 2).with_crop_scale(1.0);
+        let s = samples(&net);
+        let mut config = PoseTrainingConfig::new(
+            "test".into(),
+            net.clone(),
+            net.matching_refiner(),
+            crate::data::SampleOptions {
+                num_points: 24,
+                num_model_points: 30,
+                crop_scale: 1.0,
+                ..crate::data::SampleOptions::ycb()
+            },
+        )
+        .with_accumulation(3);
+        config.refine_accumulation = 3;
+        // The initialisation draws from the process's generator, which other tests share.
+        let _rng = pam_infer::device_rng::turn();
+        let mut trainer = PoseTrainer::on_devices(config, devices).unwrap();
+        trainer.seed_epoch(1);
+        if refine {
+            trainer.schedule.phase = Phase::Refiner;
+        }
+        let weights = |t: &PoseTrainer| -> Vec<Vec<f32>> {
+            let host = if refine {
+                pam_infer::weights::named::collect(&t.refiner(), true)
+            } else {
+                pam_infer::weights::named::collect(&t.estimator(), true)
+            };
+            host.into_iter()
+                .filter(|(name, _)| !pam_infer::weights::named::is_running_stat(name))
+                .map(|(_, t)| t.data)
+                .collect()
+        };
+        let before = weights(&trainer);
+        let units: Vec<&[PoseSample]> = [0, 1, 2, 0, 1].iter().map(|&i| &s[i..i + 1]).collect();
+        let stats = trainer.train_batches(&units);
+        assert_eq!(trainer.pending, 2, "one step after the third unit");
+        trainer.step();
+        (stats, weights(&trainer), before)
+    }
+
+    /// Two and three copies on one device give one device's losses and parameters, bit for
+    /// bit (the gradients are summed in the same order), in both phases: the units of a group
+    /// train on replicas refreshed after each step, and no group crosses a step. (The
+    /// BatchNorm running statistics follow the first device's units and are not compared.)
+    #[test]
+    fn data_parallel_training_gives_one_devices_result() {
+        let dev = Device::flex().autodiff();
+        for refine in [false, true] {
+            let (stats, one, before) = train_on(vec![dev.clone()], refine);
+            assert_ne!(one, before, "refine {refine}: the weights did not move");
+            for n in [2, 3] {
+                let (stats_n, weights_n, _) = train_on(vec![dev.clone(); n], refine);
+                assert_eq!(stats_n, stats, "refine {refine}, {n} devices: stats");
+                assert!(
+                    weights_n == one,
+                    "refine {refine}, {n} devices: weights differ"
+                );
+            }
+        }
     }
 }

@@ -53,7 +53,15 @@ fn train(data_dir: &Path, out: &Path, epochs: usize, resume: bool, batch_size: u
         catalogue: &catalogue,
         inputs: vec![],
     };
-    run_pose_training(config, &data, out, resume, Device::flex().autodiff(), false).unwrap();
+    run_pose_training(
+        config,
+        &data,
+        out,
+        resume,
+        vec![Device::flex().autodiff()],
+        false,
+    )
+    .unwrap();
 }
 
 /// The estimator of a run's `last/` weights, as bytes.

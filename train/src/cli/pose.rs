@@ -543,7 +543,7 @@ pub fn run(args: PoseArgs) -> Result<()> {
     if !args.seeds.is_empty() {
         return super::restarts::run(&args);
     }
-    let p = prepare(&args)?;
+    // Bad device names fail before the data is indexed.
     let devices: Vec<_> = match &args.devices {
         Some(list) => pam_infer::backend::devices(list)?,
         None => vec![pam_infer::backend::device(args.device.as_deref())?],
@@ -551,6 +551,7 @@ pub fn run(args: PoseArgs) -> Result<()> {
     .into_iter()
     .map(|d| d.autodiff())
     .collect();
+    let p = prepare(&args)?;
     eprintln!(
         "training {} objects on {} items ({} validation) with the {} config into {}",
         p.table.len(),

@@ -10,8 +10,10 @@
 //!   estimator -> refinement, returning poses in millimetres;
 //! - the pose metrics (ADD, ADD-S, the LineMod and YCB-Video protocols).
 //!
-//! What it is not for: training (the `train` crate drives these networks with autodiff),
-//! rendering or dataset formats (`render`, `scenes`).
+//! What it is not for: training (the `train` crate drives these networks with autodiff;
+//! only the flex convolution kernels of [`kernels`] have a training half, behind the
+//! `autodiff` feature, because the forward routes to them), rendering or dataset formats
+//! (`render`, `scenes`).
 //!
 //! Units: millimetres at the API and in files (BOP convention), metres inside the network
 //! (DenseFusion convention).
@@ -22,6 +24,7 @@ pub mod bench;
 pub mod device_rng;
 pub mod error;
 pub mod eval;
+pub mod kernels;
 pub mod metrics;
 pub mod model;
 pub mod overlay;

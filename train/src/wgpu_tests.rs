@@ -273,7 +273,7 @@ fn a_segnet_step_on_wgpu_matches_flex() {
 #[test]
 fn wgpu_tensors_take_burns_own_convolution() {
     let x = Tensor::<4>::zeros([1, 2, 3, 3], &wgpu_device().autodiff());
-    assert!(!pam_infer::model::conv_grad::on_autodiff_flex(&x));
+    assert!(!pam_infer::kernels::conv_grad::on_autodiff_flex(&x));
 }
 
 /// Every float parameter's entry in `grads` in visiting order (`None` where it has none).

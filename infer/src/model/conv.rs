@@ -19,16 +19,16 @@
 //! weight tensor tap-major (a permuted view, so its shape and values are unchanged). Without
 //! that, each forward permutes the weights once.
 //!
-//! Under autodiff on flex, `conv_grad` takes the same-size 3x3 convolutions, with its own
+//! Under autodiff on flex, `kernels::conv_grad` takes the same-size 3x3 convolutions, with its own
 //! backward (im2col products on small maps, tap products on larger ones); other backends keep
 //! burn's convolution and its backward. Both compute the same sums in a different order
 //! (agreement to about 1e-6, tested). 1x1 convolutions at stride 1, without padding and in one
 //! group, are one matrix product per sample on every backend ([`matmul_1x1`]).
 
+use crate::kernels::taps::{tap_products, taps_efficient};
 use burn::nn::PaddingConfig2d;
 use burn::nn::conv::Conv2d;
 use burn::prelude::*;
-use burn::tensor::ops::PadMode;
 
 /// Whether `conv` on `x` goes through the tap products: see [`tap_shaped`]; not under autodiff.
 pub fn uses_taps(conv: &Conv2d, x: &Tensor<4>) -> bool {
@@ -47,13 +47,6 @@ pub fn same_size_3x3(conv: &Conv2d) -> bool {
     [kh, kw] == [3, 3] && conv.stride == [1, 1] && conv.groups == 1 && d == dw && same_padding
 }
 
-/// Enough input channels for their outputs that the tap products beat burn's im2col. With
-/// few input channels for as many outputs, the nine partial outputs cost more memory traffic
-/// than the im2col copy (measured).
-pub fn taps_efficient(c_in: usize, c_out: usize) -> bool {
-    c_in >= 256 || c_in >= 2 * c_out
-}
-
 /// [`same_size_3x3`] with [`taps_efficient`] channels.
 pub fn tap_shaped(conv: &Conv2d) -> bool {
     let [c_out, c_in, _, _] = conv.weight.dims();
@@ -64,17 +57,17 @@ pub fn tap_shaped(conv: &Conv2d) -> bool {
 /// autodiff, the 3x3 ones through the tap products where [`uses_taps`] says so. Under autodiff
 /// on flex, the [`same_size_3x3`] convolutions go through [`super::conv_grad`]: the undilated
 /// ones on every map, the dilated ones on maps small enough for its im2col kernels
-/// ([`super::conv_grad::im2col_sized`]). Larger dilated maps stay with burn: there the `2d`
+/// ([`crate::kernels::conv_grad::im2col_sized`]). Larger dilated maps stay with burn: there the `2d`
 /// padding columns that the tap products also compute cost more than they save.
 pub fn conv2d(conv: &Conv2d, x: Tensor<4>) -> Tensor<4> {
     if pointwise_1x1(conv) {
         return with_bias(matmul_1x1(x, conv.weight.val()), conv);
     }
     #[cfg(all(feature = "autodiff", feature = "flex"))]
-    if same_size_3x3(conv) && super::conv_grad::on_autodiff_flex(&x) {
+    if same_size_3x3(conv) && crate::kernels::conv_grad::on_autodiff_flex(&x) {
         let [_, _, h, w] = x.dims();
-        if conv.dilation[0] == 1 || super::conv_grad::im2col_sized(h, w) {
-            let out = super::conv_grad::tap_conv(x, conv.weight.val(), conv.dilation[0]);
+        if conv.dilation[0] == 1 || crate::kernels::conv_grad::im2col_sized(h, w) {
+            let out = crate::kernels::conv_grad::tap_conv(x, conv.weight.val(), conv.dilation[0]);
             return with_bias(out, conv);
         }
     }
@@ -119,78 +112,6 @@ fn with_bias(out: Tensor<4>, conv: &Conv2d) -> Tensor<4> {
     match &conv.bias {
         Some(bias) => out + bias.val().reshape([1, -1, 1, 1]),
         None => out,
-    }
-}
-
-/// The convolution of `x` `[B, C_in, H, W]` with the 3x3 `weight` `[C_out, C_in, 3, 3]` at
-/// stride 1, padding and dilation `d`, no bias, as nine tap products.
-pub(crate) fn tap_products(x: Tensor<4>, weight: Tensor<4>, d: usize) -> Tensor<4> {
-    let [c_out, c_in, _, _] = weight.dims();
-    let taps = weight.permute([2, 3, 0, 1]).reshape([9, c_out, c_in]);
-    tap_sum(x, d, |k| tap(&taps, k))
-}
-
-/// Block `k` (`[1, C_out, C_in]`) of tap-major weights `[9, C_out, C_in]`.
-pub(crate) fn tap(taps: &Tensor<3>, k: usize) -> Tensor<3> {
-    let [_, c_out, c_in] = taps.dims();
-    taps.clone().slice([k..k + 1, 0..c_out, 0..c_in])
-}
-
-/// `sum_(i, j) A_ij . x_pad[:, y + i d, x + j d]` over the nine taps, where `A_ij` is
-/// `weights(3 i + j)` (`[1, C_out, C_in]`): the tap products with the weights given per tap.
-pub(crate) fn tap_sum(x: Tensor<4>, d: usize, weights: impl Fn(usize) -> Tensor<3>) -> Tensor<4> {
-    let [b, _, h, w] = x.dims();
-    let windows = TapWindows::new(x, d);
-    let mut sum: Option<Tensor<3>> = None;
-    for k in 0..9 {
-        let part = weights(k).matmul(windows.window(k));
-        sum = Some(match sum {
-            None => part,
-            Some(s) => s + part,
-        });
-    }
-    let sum = sum.expect("nine taps");
-    let c_out = sum.dims()[1];
-    sum.reshape([b, c_out, h, windows.wide])
-        .slice([0..b, 0..c_out, 0..h, 0..w])
-}
-
-/// An input `[B, C, H, W]` zero-padded by `d` on every side (plus one row at the bottom, so
-/// that the last tap's range stays inside the buffer) and flattened with width `wide = W + 2d`:
-/// tap `(i, j)` reads the contiguous range of `H wide` values starting at `i d wide + j d` of
-/// every channel row.
-pub(crate) struct TapWindows {
-    padded: Tensor<3>,
-    d: usize,
-    /// The padded width, `W + 2d`.
-    pub wide: usize,
-    /// The length of each window, `H wide`: the output pixels with the `2d` padding columns.
-    pub len: usize,
-}
-
-impl TapWindows {
-    pub fn new(x: Tensor<4>, d: usize) -> Self {
-        let [b, c, h, w] = x.dims();
-        let wide = w + 2 * d;
-        let rows = h + 2 * d + 1;
-        let padded = x
-            .pad((d, d, d, d + 1), PadMode::Constant(0.0))
-            .reshape([b, c, rows * wide]);
-        TapWindows {
-            padded,
-            d,
-            wide,
-            len: h * wide,
-        }
-    }
-
-    /// Tap `k = 3 i + j`'s window, `[B, C, H wide]`.
-    pub fn window(&self, k: usize) -> Tensor<3> {
-        let [b, c, _] = self.padded.dims();
-        let start = (k / 3) * self.d * self.wide + (k % 3) * self.d;
-        self.padded
-            .clone()
-            .slice([0..b, 0..c, start..start + self.len])
     }
 }
 

@@ -59,6 +59,18 @@ impl Pointwise {
     }
 }
 
+/// `x [B, K * per, N]` -> the rows of object `obj[b]`, transposed to `[B, N, per]`: the
+/// per-object heads of the estimator and the refiner.
+pub(crate) fn select_object(x: Tensor<3>, obj: Tensor<1, Int>, k: usize) -> Tensor<3> {
+    let [b, c, n] = x.dims();
+    let per = c / k;
+    let index = obj.reshape([b, 1, 1, 1]).expand([b, 1, per, n]);
+    x.reshape([b, k, per, n])
+        .gather(1, index)
+        .reshape([b, per, n])
+        .swap_dims(1, 2)
+}
+
 /// PyTorch's `Dropout2d`: zeroes whole channels of `[B, C, H, W]` with probability `p` and scales
 /// the rest by `1 / (1 - p)`. Only active while training (on an autodiff device); the identity
 /// otherwise, as in PyTorch's eval mode. The channel mask comes from the calling thread's

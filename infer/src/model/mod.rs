@@ -5,10 +5,6 @@
 
 pub mod classify;
 pub mod conv;
-#[cfg(all(feature = "autodiff", feature = "flex"))]
-pub mod conv_grad;
-#[cfg(all(feature = "autodiff", feature = "flex"))]
-pub mod conv_im2col;
 pub mod fusion;
 pub mod layers;
 pub mod pam;

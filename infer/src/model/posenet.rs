@@ -6,7 +6,7 @@ use burn::prelude::*;
 use burn::tensor::activation::{relu, sigmoid};
 
 use super::fusion::{FusionConfig, PoseNetFeat};
-use super::layers::{Pointwise, PointwiseConfig};
+use super::layers::{Pointwise, PointwiseConfig, select_object};
 use super::pam::{Pam, PamConfig, PamPaths};
 use super::psp::{EncoderConfig, PspNet};
 use super::sites::PamSite;
@@ -278,17 +278,6 @@ pub struct PoseNet {
     pub point_input_scale: f64,
     /// See [`PoseNetConfig::offsets_from_centroid`].
     pub offsets_from_centroid: bool,
-}
-
-/// `x [B, K * per, N]` -> the rows of object `obj[b]`, transposed to `[B, N, per]`.
-pub(crate) fn select_object(x: Tensor<3>, obj: Tensor<1, Int>, k: usize) -> Tensor<3> {
-    let [b, c, n] = x.dims();
-    let per = c / k;
-    let index = obj.reshape([b, 1, 1, 1]).expand([b, 1, per, n]);
-    x.reshape([b, k, per, n])
-        .gather(1, index)
-        .reshape([b, per, n])
-        .swap_dims(1, 2)
 }
 
 impl PoseNet {

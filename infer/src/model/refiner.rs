@@ -6,8 +6,8 @@ use burn::prelude::*;
 use burn::tensor::activation::relu;
 
 use super::fusion::{FusionConfig, PoseNetFeat};
+use super::layers::select_object;
 use super::pam::{PamConfig, PamPaths};
-use super::posenet::select_object;
 use super::sites::PamSite;
 
 /// The refiner's configuration; no PAM by default (the paper's 21.44 M base excludes the

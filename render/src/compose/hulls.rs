@@ -14,7 +14,7 @@ use scenes::{Error, Pose, Result};
 
 use crate::library::ModelLibrary;
 
-use super::stable::{StablePose, stable_poses};
+use super::resting::{StablePose, stable_poses};
 
 /// The convex hull of one model (model frame, mm) and what is derived from it.
 #[derive(Clone)]

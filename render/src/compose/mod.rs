@@ -16,6 +16,7 @@ pub mod hulls;
 pub mod lights;
 pub mod materials;
 pub mod physics;
+pub mod resting;
 pub mod rng;
 pub mod stable;
 pub mod textures;

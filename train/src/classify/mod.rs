@@ -31,7 +31,7 @@ pub use config::{
     ClassifierKind, ClassifyAugmentConfig, ClassifyTrainingConfig, LrSchedule, OptimizerConfig,
 };
 pub use data::{ClassSamples, CloudBatch, InMemoryClouds};
-pub use run::{ClassifierCard, ClassifyEpochMetrics, run_classify_training};
-pub use summary::ClassifyRunSummary;
+pub use run::{ClassifierCard, run_classify_training};
+pub use summary::{ClassifyEpochMetrics, ClassifyRunSummary};
 pub use synthetic::SyntheticShapes;
 pub use trainer::ClassifyTrainer;

@@ -21,7 +21,7 @@ use super::config::ClassifyTrainingConfig;
 use super::data::{
     AugmentAt, ClassSamples, DEVICE_TAG, INIT_TAG, epoch_order, load_batch, train_batches,
 };
-use super::summary::ClassifyRunSummary;
+use super::summary::{ClassifyEpochMetrics, ClassifyRunSummary};
 use super::trainer::{CLASSIFIER_FILE, ClassifyTrainer};
 use crate::data::seeds::derive_seed;
 use crate::error::{Result, TrainError};
@@ -34,29 +34,6 @@ pub const BEST_DIR: &str = "best";
 pub const CLASSIFIER_CARD_FILE: &str = "classifier.json";
 /// The card's `format`.
 pub const CLASSIFIER_EXPORT_FORMAT: &str = "pam-classifier/1";
-
-/// One metrics line: an epoch's training and test scores.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ClassifyEpochMetrics {
-    pub epoch: usize,
-    pub learning_rate: f64,
-    /// Mean training loss per cloud (smoothed cross-entropy plus the regulariser), before
-    /// each step.
-    pub train_loss: f64,
-    pub train_accuracy: f64,
-    /// Mean plain cross-entropy per test cloud.
-    pub test_ce: f64,
-    pub test_overall_accuracy: f64,
-    pub test_class_mean_accuracy: f64,
-    /// Training clouds of the epoch (whole batches).
-    pub clouds: usize,
-    /// Wall time of the epoch, training and test (seconds).
-    pub seconds: f64,
-    /// Training clouds per second.
-    pub clouds_per_s: f64,
-    /// The highest test overall accuracy so far (exported to `best/`).
-    pub best: bool,
-}
 
 /// `state.json` of a checkpoint.
 #[derive(Debug, Clone, Serialize, Deserialize)]

@@ -1,10 +1,32 @@
 //! What a finished classification run reports: every epoch's scores, which one was best and
 //! where its network is, and a short table for the terminal.
 
+use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::path::PathBuf;
 
-use super::run::ClassifyEpochMetrics;
+/// One metrics line: an epoch's training and test scores.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ClassifyEpochMetrics {
+    pub epoch: usize,
+    pub learning_rate: f64,
+    /// Mean training loss per cloud (smoothed cross-entropy plus the regulariser), before
+    /// each step.
+    pub train_loss: f64,
+    pub train_accuracy: f64,
+    /// Mean plain cross-entropy per test cloud.
+    pub test_ce: f64,
+    pub test_overall_accuracy: f64,
+    pub test_class_mean_accuracy: f64,
+    /// Training clouds of the epoch (whole batches).
+    pub clouds: usize,
+    /// Wall time of the epoch, training and test (seconds).
+    pub seconds: f64,
+    /// Training clouds per second.
+    pub clouds_per_s: f64,
+    /// The highest test overall accuracy so far (exported to `best/`).
+    pub best: bool,
+}
 
 /// Epochs shown in the table besides the improving ones (a 250-epoch run would not fit).
 const LAST_ROWS: usize = 10;

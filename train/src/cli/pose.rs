@@ -539,10 +539,8 @@ pub fn prepare(args: &PoseArgs) -> Result<Prepared> {
     })
 }
 
+/// One run (`--seeds` runs go through `restarts`, which starts one of these per seed).
 pub fn run(args: PoseArgs) -> Result<()> {
-    if !args.seeds.is_empty() {
-        return super::restarts::run(&args);
-    }
     // Bad device names fail before the data is indexed.
     let devices: Vec<_> = match &args.devices {
         Some(list) => pam_infer::backend::devices(list)?,

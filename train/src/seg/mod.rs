@@ -27,6 +27,6 @@ pub mod trainer;
 pub use config::{SegAugmentConfig, SegTrainingConfig};
 pub use export::{SegExport, export_into};
 pub use labels::{ClassMap, label_map};
-pub use run::{SegEpochMetrics, run_seg_training, run_seg_training_on};
-pub use summary::SegRunSummary;
+pub use run::{run_seg_training, run_seg_training_on};
+pub use summary::{SegEpochMetrics, SegRunSummary};
 pub use trainer::SegTrainer;

@@ -22,7 +22,7 @@ use super::data::{
 };
 use super::export::{SEG_EXPORT_FORMAT, SegExport, write_export};
 use super::labels::ClassMap;
-use super::summary::SegRunSummary;
+use super::summary::{SegEpochMetrics, SegRunSummary};
 use super::trainer::{SegTrainer, evaluate};
 use crate::error::{Result, TrainError};
 use crate::run_dir::{CONFIG_FILE, RunDir};
@@ -30,33 +30,6 @@ use crate::scores::{Confusion, Evaluation, StepStats};
 
 /// The run folder's `best/`.
 pub const BEST_DIR: &str = "best";
-
-/// One metrics line: an epoch's training and validation scores.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct SegEpochMetrics {
-    pub epoch: usize,
-    /// Mean cross-entropy per pixel over the epoch's training steps (before each step).
-    pub train_ce: f64,
-    pub train_pixel_accuracy: f64,
-    /// Mean cross-entropy per pixel on the validation images.
-    pub val_ce: f64,
-    pub val_pixel_accuracy: Option<f64>,
-    /// Mean IoU of the classes present in labels or predictions, background included.
-    pub val_mean_iou: Option<f64>,
-    /// The same without the background.
-    pub val_mean_object_iou: Option<f64>,
-    /// IoU per class, background first; `None` for a class neither labelled nor predicted.
-    pub val_iou: Vec<Option<f64>>,
-    /// Training images of the epoch.
-    pub images: usize,
-    /// Wall time of the epoch, training and validation (seconds).
-    pub seconds: f64,
-    /// Training images per second.
-    pub images_per_s: f64,
-    pub learning_rate: f64,
-    /// The lowest validation cross-entropy so far (exported to `best/`).
-    pub best: bool,
-}
 
 /// `state.json` of a checkpoint.
 #[derive(Debug, Clone, Serialize, Deserialize)]

@@ -1,10 +1,36 @@
 //! What a finished segmentation run reports: every epoch's scores, which one was best and
 //! where its network is, and a short table for the terminal.
 
+use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::path::PathBuf;
 
-use super::run::SegEpochMetrics;
+/// One metrics line: an epoch's training and validation scores.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SegEpochMetrics {
+    pub epoch: usize,
+    /// Mean cross-entropy per pixel over the epoch's training steps (before each step).
+    pub train_ce: f64,
+    pub train_pixel_accuracy: f64,
+    /// Mean cross-entropy per pixel on the validation images.
+    pub val_ce: f64,
+    pub val_pixel_accuracy: Option<f64>,
+    /// Mean IoU of the classes present in labels or predictions, background included.
+    pub val_mean_iou: Option<f64>,
+    /// The same without the background.
+    pub val_mean_object_iou: Option<f64>,
+    /// IoU per class, background first; `None` for a class neither labelled nor predicted.
+    pub val_iou: Vec<Option<f64>>,
+    /// Training images of the epoch.
+    pub images: usize,
+    /// Wall time of the epoch, training and validation (seconds).
+    pub seconds: f64,
+    /// Training images per second.
+    pub images_per_s: f64,
+    pub learning_rate: f64,
+    /// The lowest validation cross-entropy so far (exported to `best/`).
+    pub best: bool,
+}
 
 /// Epochs shown in the table besides the best ones (a 600-epoch run would not fit).
 const LAST_ROWS: usize = 10;

@@ -4,7 +4,7 @@
 //!
 //! The im2col rows are ordered `(c_in, i, j)`, PyTorch's order of a `[C_out, C_in, 3, 3]`
 //! weight, so the weight is the product's left operand `[C_out, 9 C_in]` as it is stored, with
-//! no copy. Unlike the tap products of [`super::conv`], the product covers only the real
+//! no copy. Unlike the tap products of [`super::taps`], the product covers only the real
 //! output pixels (no `2d` padding columns, which cost 40 % on the dilated encoder's 15x20
 //! maps) and runs as one matrix product with a long inner dimension, where the gemm crate is
 //! fastest. With `P = H W` pixels and `K = 9 C_in`:

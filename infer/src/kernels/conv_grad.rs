@@ -8,7 +8,7 @@
 //! - maps up to [`IM2COL_MAX_PIXELS`] (the encoder's 15x20 stages): one im2col matrix and one
 //!   matrix product per sample for the forward and for each gradient
 //!   ([`super::conv_im2col`]), at every dilation;
-//! - larger maps: one product per kernel tap, as the forward of [`super::conv`] computes it:
+//! - larger maps: one product per kernel tap, as the forward of [`crate::model::conv`] computes it:
 //!   - weight gradient of tap `(i, j)`: `dY . X_ij^T`, one `[C_out, P] x [P, C_in]` product,
 //!     where `X_ij` is the padded input's window that the tap reads in the forward (`P` the
 //!     output pixels, counted with the `2d` padding columns, whose `dY` is zero);
@@ -18,7 +18,7 @@
 //!
 //! The operation is registered with burn's autodiff through a backend extension (the
 //! `#[backend_extension]` route burn 0.22 provides for custom backward passes). Other backends
-//! keep burn's convolution: [`super::conv::conv2d`] only calls [`tap_conv`] for tensors on
+//! keep burn's convolution: [`crate::model::conv::conv2d`] only calls [`tap_conv`] for tensors on
 //! flex under autodiff, and dilated kernels only on maps that take the im2col kernels
 //! (docs/train.md has the measurements). The module exists with the crate's `autodiff`
 //! feature, which the train crate enables.
@@ -36,8 +36,8 @@ use burn::prelude::*;
 use burn::tensor::DType;
 use burn::tensor::ops::{ConvOptions, PadMode};
 
-use super::conv::{TapWindows, tap, tap_sum, taps_efficient};
 use super::conv_im2col::{self, Conv3x3};
+use super::taps::{TapWindows, tap, tap_sum, taps_efficient};
 
 /// The extension: a 3x3 convolution at stride 1, padding and dilation `dilation`, one group,
 /// no bias.

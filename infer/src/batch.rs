@@ -11,7 +11,7 @@ use crate::error::{InferError, Result};
 use crate::pipeline::{ObjectHint, ObjectRequest, PixelBox, PoseEstimator, RgbdFrame};
 
 /// Where each object's pixels come from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum MaskSource {
     /// The split's `mask_visib/` PNGs (ground truth).
     Visib,

@@ -16,7 +16,7 @@ use crate::poses::{best_hypotheses, refine};
 use crate::weights::named::trainable_params;
 
 /// Which network size to measure.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum NetSize {
     /// DenseFusion's widths with PAM (Layout A, r = 16).

@@ -30,13 +30,12 @@ use crate::error::{InferError, Result};
 use crate::metrics::{ModelPoints, ProtocolScores, linemod_passes};
 
 /// Where the list of symmetric objects comes from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum SymmetrySource {
     /// DenseFusion's lists for LineMod and YCB-Video; for a catalogue of neither dataset,
     /// the models' BOP symmetries.
     #[default]
-    #[value(name = "densefusion")]
     #[serde(rename = "densefusion")]
     DenseFusion,
     /// The `symmetries_discrete` / `symmetries_continuous` of `models_info.json` (BOP also

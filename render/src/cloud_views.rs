@@ -56,7 +56,7 @@ pub mod purpose {
 }
 
 /// The axes a view's cloud is written in (`--frame camera|object`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum ViewFrame {
     /// The camera's (x right, y down, z forward): every view is in a random orientation.
     #[default]

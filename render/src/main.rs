@@ -200,6 +200,24 @@ struct PreviewArgs {
     view: u32,
 }
 
+/// `--frame`, as [`ViewFrame`].
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+enum FrameArg {
+    /// The camera's axes: every view in a random orientation.
+    Camera,
+    /// The object model's own axes, as ModelNet40's aligned shapes.
+    Object,
+}
+
+impl From<FrameArg> for ViewFrame {
+    fn from(f: FrameArg) -> Self {
+        match f {
+            FrameArg::Camera => ViewFrame::Camera,
+            FrameArg::Object => ViewFrame::Object,
+        }
+    }
+}
+
 #[derive(clap::ValueEnum, Clone, Copy, Debug)]
 enum IntegratorArg {
     Direct,
@@ -260,8 +278,8 @@ struct CloudsArgs {
     seed: u64,
     /// The axes the points are written in: `camera` (each view in a random orientation) or
     /// `object` (the model's own axes, aligned as ModelNet40's shapes are).
-    #[arg(long, value_enum, default_value_t = ViewFrame::Camera)]
-    frame: ViewFrame,
+    #[arg(long, value_enum, default_value_t = FrameArg::Camera)]
+    frame: FrameArg,
     /// Divide the centred points by this length in mm instead of the cloud's own radius, so
     /// the clouds keep their sizes (e.g. 100).
     #[arg(long)]
@@ -391,7 +409,7 @@ fn run(cli: Cli) -> Result<(), String> {
                 points: a.points,
                 seed: a.seed,
                 min_pixels: a.min_pixels,
-                frame: a.frame,
+                frame: a.frame.into(),
                 scale: a.scale_mm.map_or(ViewScale::UnitSphere, ViewScale::FixedMm),
                 progress: true,
                 ..Default::default()

@@ -29,7 +29,7 @@ use crate::loss::estimator_loss;
 use crate::pose::{PoseTrainer, PoseTrainingConfig};
 
 /// With or without the attention modules.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PamVariant {
     /// DenseFusion's network, no attention (`pam-train pose --no-pam`).

@@ -3,6 +3,24 @@
 use clap::Args;
 use pam_infer::bench::{BenchConfig, NetSize, run_bench};
 
+/// `--config`, as [`NetSize`].
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+pub enum NetSizeArg {
+    /// DenseFusion's widths with PAM (Layout A, r = 16).
+    Full,
+    /// The CPU-sized configuration.
+    Cpu,
+}
+
+impl From<NetSizeArg> for NetSize {
+    fn from(n: NetSizeArg) -> Self {
+        match n {
+            NetSizeArg::Full => NetSize::Full,
+            NetSizeArg::Cpu => NetSize::Cpu,
+        }
+    }
+}
+
 #[derive(Args, Debug)]
 pub struct BenchArgs {
     /// Points per object (repeat or comma-separate for several).
@@ -12,8 +30,8 @@ pub struct BenchArgs {
     #[arg(long, num_args = 2, value_names = ["H", "W"], default_values_t = [120, 160])]
     crop: Vec<usize>,
     /// Network size(s) to measure.
-    #[arg(long, value_enum, value_delimiter = ',', default_values_t = [NetSize::Full, NetSize::Cpu])]
-    config: Vec<NetSize>,
+    #[arg(long, value_enum, value_delimiter = ',', default_values_t = [NetSizeArg::Full, NetSizeArg::Cpu])]
+    config: Vec<NetSizeArg>,
     /// Refinement iterations after the estimator.
     #[arg(long, default_value_t = 2)]
     iterations: usize,
@@ -39,7 +57,7 @@ pub fn run(args: BenchArgs) -> pam_infer::Result<()> {
     let config = BenchConfig {
         points: args.points,
         crop_hw: [args.crop[0], args.crop[1]],
-        sizes: args.config,
+        sizes: args.config.into_iter().map(NetSize::from).collect(),
         refine_iterations: args.iterations,
         repeats: args.repeats,
         ..BenchConfig::default()

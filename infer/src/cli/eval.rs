@@ -9,6 +9,29 @@ use scenes::bop::{BopSplit, read_results};
 use scenes::catalogue::{CatalogueOptions, Dataset};
 use scenes::{Catalogue, LoadOptions};
 
+/// `--symmetry`, as [`SymmetrySource`].
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+pub enum SymmetryArg {
+    /// DenseFusion's lists for LineMod and YCB-Video; for a catalogue of neither dataset,
+    /// the models' BOP symmetries.
+    #[value(name = "densefusion")]
+    DenseFusion,
+    /// The `symmetries_discrete` / `symmetries_continuous` of `models_info.json`.
+    Bop,
+    /// Either of the two.
+    Either,
+}
+
+impl From<SymmetryArg> for SymmetrySource {
+    fn from(s: SymmetryArg) -> Self {
+        match s {
+            SymmetryArg::DenseFusion => SymmetrySource::DenseFusion,
+            SymmetryArg::Bop => SymmetrySource::Bop,
+            SymmetryArg::Either => SymmetrySource::Either,
+        }
+    }
+}
+
 #[derive(clap::Args, Debug)]
 pub struct EvalArgs {
     /// The results CSV (BOP format: scene_id,im_id,obj_id,score,R,t,time; t in mm).
@@ -29,8 +52,8 @@ pub struct EvalArgs {
     #[arg(long)]
     pub json: bool,
     /// Which objects count as symmetric (ADD-S in the LineMod test).
-    #[arg(long, value_enum, default_value_t = SymmetrySource::DenseFusion)]
-    pub symmetry: SymmetrySource,
+    #[arg(long, value_enum, default_value_t = SymmetryArg::DenseFusion)]
+    pub symmetry: SymmetryArg,
     /// Evaluate only the images that have an estimate (e.g. YCB-Video keyframes), instead of
     /// every annotated image of the split.
     #[arg(long)]
@@ -106,7 +129,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
         models.display()
     );
     let opts = EvalOptions {
-        symmetry: args.symmetry,
+        symmetry: args.symmetry.into(),
         only_images_with_estimates: args.only_estimated_images,
         objects: (!args.objects.is_empty()).then(|| args.objects.clone()),
     };

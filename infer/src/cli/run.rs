@@ -11,6 +11,24 @@ use pam_infer::batch::{MaskSource, SplitRun, run_split, split_images};
 use pam_infer::pipeline::{EstimatorOptions, PoseEstimator};
 use scenes::bop::{BopSplit, PoseEstimate, read_results, write_results};
 
+/// `--masks`, as [`MaskSource`].
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+enum MaskArg {
+    /// The split's `mask_visib/` PNGs (ground truth).
+    Visib,
+    /// The visible boxes (`bbox_visib`) of `scene_gt_info.json`: every valid depth inside.
+    Box,
+}
+
+impl From<MaskArg> for MaskSource {
+    fn from(m: MaskArg) -> Self {
+        match m {
+            MaskArg::Visib => MaskSource::Visib,
+            MaskArg::Box => MaskSource::Box,
+        }
+    }
+}
+
 #[derive(clap::Args, Debug)]
 pub struct RunArgs {
     /// A weights folder (card.json + safetensors; see `pam-infer import-densefusion`).
@@ -23,8 +41,8 @@ pub struct RunArgs {
     #[arg(long)]
     out: PathBuf,
     /// Where the objects' pixels come from.
-    #[arg(long, value_enum, default_value_t = MaskSource::Visib)]
-    masks: MaskSource,
+    #[arg(long, value_enum, default_value_t = MaskArg::Visib)]
+    masks: MaskArg,
     /// Only this scene.
     #[arg(long)]
     scene: Option<u32>,
@@ -62,7 +80,7 @@ pub fn run(args: RunArgs) -> Result<()> {
         Vec::new()
     };
     let run = SplitRun {
-        masks: args.masks,
+        masks: args.masks.into(),
         scene: args.scene,
         max_images: args.max_images,
         done: estimates.iter().map(|e| (e.scene_id, e.im_id)).collect(),

@@ -5,14 +5,50 @@ use pam_infer::bench::NetSize;
 use pam_train::Result;
 use pam_train::bench::{PamVariant, TrainBenchConfig, run_train_bench};
 
+/// `--config`, as [`NetSize`].
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+pub enum NetSizeArg {
+    /// DenseFusion's widths.
+    Full,
+    /// The CPU-sized configuration.
+    Cpu,
+}
+
+impl From<NetSizeArg> for NetSize {
+    fn from(n: NetSizeArg) -> Self {
+        match n {
+            NetSizeArg::Full => NetSize::Full,
+            NetSizeArg::Cpu => NetSize::Cpu,
+        }
+    }
+}
+
+/// `--pam`, as [`PamVariant`].
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+pub enum PamArg {
+    /// DenseFusion's network, no attention.
+    Base,
+    /// PAM in Layout A with the config's reduction (r = 16).
+    Pam,
+}
+
+impl From<PamArg> for PamVariant {
+    fn from(p: PamArg) -> Self {
+        match p {
+            PamArg::Base => PamVariant::Base,
+            PamArg::Pam => PamVariant::Pam,
+        }
+    }
+}
+
 #[derive(Args, Debug)]
 pub struct BenchArgs {
     /// Network size(s) to measure (--pam decides the attention modules).
-    #[arg(long, value_enum, value_delimiter = ',', default_values_t = [NetSize::Full, NetSize::Cpu])]
-    config: Vec<NetSize>,
+    #[arg(long, value_enum, value_delimiter = ',', default_values_t = [NetSizeArg::Full, NetSizeArg::Cpu])]
+    config: Vec<NetSizeArg>,
     /// With and/or without the attention modules.
-    #[arg(long, value_enum, value_delimiter = ',', default_values_t = [PamVariant::Base, PamVariant::Pam])]
-    pam: Vec<PamVariant>,
+    #[arg(long, value_enum, value_delimiter = ',', default_values_t = [PamArg::Base, PamArg::Pam])]
+    pam: Vec<PamArg>,
     /// Points per sample, N (repeat or comma-separate for several).
     #[arg(long, value_delimiter = ',', default_values_t = [500])]
     points: Vec<usize>,
@@ -50,8 +86,8 @@ pub fn run(args: BenchArgs) -> Result<()> {
         None => None,
     };
     let config = TrainBenchConfig {
-        sizes: args.config,
-        variants: args.pam,
+        sizes: args.config.into_iter().map(NetSize::from).collect(),
+        variants: args.pam.into_iter().map(PamVariant::from).collect(),
         points: args.points,
         crop_hw: [args.crop[0], args.crop[1]],
         batch_size: args.batch_size,

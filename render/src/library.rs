@@ -1,4 +1,5 @@
-//! The models of a run: every mesh that can appear in a scene, with its BVH, built once.
+//! The render-ready form of loaded models: every mesh that can appear in a scene, with its BVH,
+//! built once per run.
 
 use rayon::prelude::*;
 use scenes::ObjectModel;

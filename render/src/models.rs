@@ -1,4 +1,5 @@
-//! The models of a run, from the preset's object set and the user's `--models` folder.
+//! Loading a run's models: the preset's object set read from the user's `--models` folder (or
+//! built in), split into annotated targets and distractors.
 
 use std::path::Path;
 

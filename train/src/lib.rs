@@ -12,10 +12,10 @@
 
 pub mod ablation;
 pub mod bench;
+pub mod bop_export;
 pub mod classify;
 pub mod data;
 pub mod error;
-pub mod export;
 pub mod loss;
 pub mod optim;
 pub mod param_ids;

@@ -107,7 +107,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Quickstart(args) => cli::quickstart::run(args),
-        Command::Pose(args) if !args.seeds.is_empty() => cli::restarts::run(&args),
+        Command::Pose(args) if !args.seeds.is_empty() => cli::pose_seeds::run(&args),
         Command::Pose(args) => cli::pose::run(*args),
         Command::Seg(args) => cli::seg::run(*args),
         Command::Ablation(args) => cli::ablation::run(*args),

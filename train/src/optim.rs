@@ -193,7 +193,7 @@ mod tests {
         out
     }
 
-    /// Seeded weights: the caller holds `pam_infer::device_rng::turn()`.
+    /// Seeded weights: the caller holds `pam_infer::device_rng::lock()`.
     fn net(device: &Device) -> Net {
         device.seed(3);
         Net {
@@ -218,7 +218,7 @@ mod tests {
     /// With and without weight decay.
     #[test]
     fn same_bits_as_burns_adam() {
-        let _rng = pam_infer::device_rng::turn();
+        let _rng = pam_infer::device_rng::lock();
         let device = Device::flex().autodiff();
         for wd in [0.0, 0.05] {
             let start = net(&device);
@@ -246,7 +246,7 @@ mod tests {
     /// interrupted: the state is burn's `AdamState`.
     #[test]
     fn resumes_burns_adam_state_and_back() {
-        let _rng = pam_infer::device_rng::turn();
+        let _rng = pam_infer::device_rng::lock();
         let device = Device::flex().autodiff();
         let dir = tempfile::tempdir().unwrap();
         // One start and one input set, cloned: other tests draw from the same generator.

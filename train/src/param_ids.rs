@@ -81,7 +81,7 @@ mod tests {
 
     #[test]
     fn ids_follow_paths_not_chance() {
-        let _rng = pam_infer::device_rng::turn();
+        let _rng = pam_infer::device_rng::lock();
         let device = Device::flex().autodiff();
         let a = with_path_ids(PointwiseConfig::new(3, 4).init(&device), "estimator");
         let b = with_path_ids(PointwiseConfig::new(3, 4).init(&device), "estimator");

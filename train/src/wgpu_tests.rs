@@ -313,7 +313,7 @@ fn data_parallel_gradient(devices: Vec<Device>) -> Vec<Option<Vec<f32>>> {
     )
     .with_accumulation(100);
     // The initialisation draws from the process's generator, which other tests share.
-    let _rng = pam_infer::device_rng::turn();
+    let _rng = pam_infer::device_rng::lock();
     let mut trainer = crate::pose::PoseTrainer::on_devices(config, devices).unwrap();
     trainer.seed_epoch(1);
     let units: Vec<&[crate::data::PoseSample]> = (0..3).map(|i| &s[i..i + 1]).collect();

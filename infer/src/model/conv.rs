@@ -240,7 +240,7 @@ mod tests {
 
     #[test]
     fn other_shapes_stay_with_burn() {
-        let _rng = crate::device_rng::turn();
+        let _rng = crate::device_rng::lock();
         let few_inputs = conv(64, 64, 1, false);
         assert!(!tap_shaped(&few_inputs));
         let strided = Conv2dConfig::new([256, 8], [3, 3])

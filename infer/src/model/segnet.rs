@@ -217,7 +217,7 @@ mod tests {
 
     #[test]
     fn densefusion_segnet_has_29_455_702_parameters_for_22_classes() {
-        let _rng = crate::device_rng::turn();
+        let _rng = crate::device_rng::lock();
         // DenseFusion's layer table (vanilla_segmentation/segnet.py), (in, out) per conv+BN.
         let encoder = [
             (3, 64),
@@ -264,7 +264,7 @@ mod tests {
 
     #[test]
     fn widths_follow_the_layer_table() {
-        let _rng = crate::device_rng::turn();
+        let _rng = crate::device_rng::lock();
         let net = SegNetConfig::new(5).with_width(2).init(&Device::default());
         let io = |stage: &Vec<ConvBnRelu>| -> Vec<[usize; 2]> {
             stage

@@ -110,7 +110,7 @@ fn read_case(dir: &Path) -> (Case, Expected) {
 
 #[test]
 fn densefusion_checkpoints_reproduce_the_reference_outputs_and_poses() {
-    let _rng = pam_infer::device_rng::turn();
+    let _rng = pam_infer::device_rng::lock();
     let Some(dir) = fixture_dir() else { return };
     let (case, expected) = read_case(&dir);
     let device = test_device();
@@ -180,7 +180,7 @@ fn densefusion_checkpoints_reproduce_the_reference_outputs_and_poses() {
 
 #[test]
 fn the_legacy_container_holds_the_same_refiner() {
-    let _rng = pam_infer::device_rng::turn();
+    let _rng = pam_infer::device_rng::lock();
     let Some(dir) = fixture_dir() else { return };
     let legacy = dir.join("pose_refine_model_legacy.pth");
     if !legacy.is_file() {
@@ -200,7 +200,7 @@ fn the_legacy_container_holds_the_same_refiner() {
 
 #[test]
 fn a_checkpoint_for_another_configuration_names_the_tensor_and_both_shapes() {
-    let _rng = pam_infer::device_rng::turn();
+    let _rng = pam_infer::device_rng::lock();
     let Some(dir) = fixture_dir() else { return };
     let (case, _) = read_case(&dir);
     let device = test_device();

@@ -11,7 +11,7 @@ fn device() -> Device {
 
 #[test]
 fn densefusion_linemod_posenet_has_21_440_800_parameters() {
-    let _rng = pam_infer::device_rng::turn();
+    let _rng = pam_infer::device_rng::lock();
     let net = PoseNetConfig::densefusion(500, 13).init(&device());
     assert_eq!(trainable_params(&net), 21_440_800);
     // Blocks from the design note's section 3.6.
@@ -22,7 +22,7 @@ fn densefusion_linemod_posenet_has_21_440_800_parameters() {
 
 #[test]
 fn densefusion_ycb_and_refiner_counts() {
-    let _rng = pam_infer::device_rng::turn();
+    let _rng = pam_infer::device_rng::lock();
     let dev = device();
     assert_eq!(
         trainable_params(&PoseNetConfig::densefusion(1000, 21).init(&dev)),
@@ -40,7 +40,7 @@ fn densefusion_ycb_and_refiner_counts() {
 
 #[test]
 fn pam_layout_a_adds_the_papers_0_35_m() {
-    let _rng = pam_infer::device_rng::turn();
+    let _rng = pam_infer::device_rng::lock();
     let dev = device();
     // Layout A at r = 16 without CAP BatchNorm: +352,714 (21.79 M, the paper's figure).
     let pam = PoseNetConfig::new(500, 13).init(&dev);
@@ -59,7 +59,7 @@ fn pam_layout_a_adds_the_papers_0_35_m() {
 
 #[test]
 fn one_pam_at_640_channels_matches_the_hand_count() {
-    let _rng = pam_infer::device_rng::turn();
+    let _rng = pam_infer::device_rng::lock();
     // CAP 51,880 (51,960 with BAM's BatchNorm) + GAP 30,921 for C = 640, r = 16 (design note 8.4).
     let pam = PamConfig::new().init(640, &device());
     assert_eq!(trainable_params(&pam.channel.unwrap()), 51_880);
@@ -72,7 +72,7 @@ fn one_pam_at_640_channels_matches_the_hand_count() {
 
 #[test]
 fn parameter_paths_mirror_densefusion_names() {
-    let _rng = pam_infer::device_rng::turn();
+    let _rng = pam_infer::device_rng::lock();
     let net = PoseNetConfig::densefusion(500, 13).init(&device());
     let names: Vec<String> = collect(&net, false).into_iter().map(|(n, _)| n).collect();
     for expected in [

@@ -67,7 +67,7 @@ pub fn estimator(dir: &std::path::Path, device: &Device) -> (PoseEstimator, temp
 
 #[test]
 fn batched_objects_match_one_at_a_time_and_bad_objects_get_reasons() {
-    let _rng = pam_infer::device_rng::turn();
+    let _rng = pam_infer::device_rng::lock();
     let Some(dir) = common::shared("fixtures/densefusion-linemod") else {
         return;
     };
@@ -164,7 +164,7 @@ fn batched_objects_match_one_at_a_time_and_bad_objects_get_reasons() {
 
 #[test]
 fn a_weights_folder_for_another_configuration_names_the_tensor() {
-    let _rng = pam_infer::device_rng::turn();
+    let _rng = pam_infer::device_rng::lock();
     let Some(dir) = common::shared("fixtures/densefusion-linemod") else {
         return;
     };

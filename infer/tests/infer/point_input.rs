@@ -33,7 +33,7 @@ fn largest_difference(a: &[Vec<f32>], b: &[Vec<f32>]) -> f32 {
 
 /// Predictions for a cloud and for the same cloud 0.3 m further away and 0.1 m to the side.
 fn shifted_pair(config: PoseNetConfig) -> (Vec<Vec<f32>>, Vec<Vec<f32>>) {
-    let _rng = pam_infer::device_rng::turn();
+    let _rng = pam_infer::device_rng::lock();
     let dev = Device::default();
     dev.seed(7);
     let net = config.init(&dev);
@@ -75,7 +75,7 @@ fn a_zero_input_scale_is_refused_by_name() {
 
 #[test]
 fn offsets_from_the_centroid_place_every_hypothesis_at_the_centroid_plus_the_head() {
-    let _rng = pam_infer::device_rng::turn();
+    let _rng = pam_infer::device_rng::lock();
     let dev = Device::default();
     dev.seed(11);
     let mut net = PoseNetConfig::cpu(N, 2)

@@ -58,7 +58,7 @@ fn hand_built(device: &Device) -> Tensor<4> {
 
 #[test]
 fn logits_have_the_input_resolution_for_64x96() {
-    let _rng = pam_infer::device_rng::turn();
+    let _rng = pam_infer::device_rng::lock();
     let device = Device::default();
     let net = seeded_net(&SegNetConfig::new(3).with_width(4), 1, &device).valid();
     let logits = net.forward(random_tensor([2, 3, 64, 96], 2, &device));
@@ -70,7 +70,7 @@ fn logits_have_the_input_resolution_for_64x96() {
 #[test]
 #[should_panic(expected = "multiples of 32")]
 fn input_not_a_multiple_of_32_is_refused() {
-    let _rng = pam_infer::device_rng::turn();
+    let _rng = pam_infer::device_rng::lock();
     let device = Device::default();
     let net = seeded_net(&SegNetConfig::new(2).with_width(4), 13, &device);
     net.forward(Tensor::zeros([1, 3, 48, 64], &device));
@@ -78,7 +78,7 @@ fn input_not_a_multiple_of_32_is_refused() {
 
 #[test]
 fn unpool_puts_the_maxima_back_where_they_were() {
-    let _rng = pam_infer::device_rng::turn();
+    let _rng = pam_infer::device_rng::lock();
     let device = Device::default();
     let (pooled, indices) =
         max_pool2d_with_indices(hand_built(&device), MaxPoolOptions::new([2, 2]));
@@ -107,7 +107,7 @@ fn unpool_puts_the_maxima_back_where_they_were() {
 
 #[test]
 fn unpool_follows_given_indices_per_batch_item_and_channel() {
-    let _rng = pam_infer::device_rng::turn();
+    let _rng = pam_infer::device_rng::lock();
     let device = Device::default();
     let x = Tensor::<4>::from_data(
         TensorData::new(
@@ -134,7 +134,7 @@ fn unpool_follows_given_indices_per_batch_item_and_channel() {
 
 #[test]
 fn unpool_backward_on_autodiff() {
-    let _rng = pam_infer::device_rng::turn();
+    let _rng = pam_infer::device_rng::lock();
     let device = Device::default().autodiff();
     // d sum(unpool(p)) / dp = 1 for every pooled value.
     let (pooled, indices) =
@@ -161,7 +161,7 @@ fn unpool_backward_on_autodiff() {
 
 #[test]
 fn segnet_trains_on_autodiff() {
-    let _rng = pam_infer::device_rng::turn();
+    let _rng = pam_infer::device_rng::lock();
     let device = Device::default().autodiff();
     let net = seeded_net(&SegNetConfig::new(3).with_width(4), 4, &device);
     let logits = net.forward(random_tensor([2, 3, 32, 32], 5, &device));
@@ -189,7 +189,7 @@ fn segnet_trains_on_autodiff() {
 
 #[test]
 fn segnet_input_is_normalised_on_0_255_and_zero_padded() {
-    let _rng = pam_infer::device_rng::turn();
+    let _rng = pam_infer::device_rng::lock();
     let mut rgb = RgbImage::new(70, 50);
     rgb.put_pixel(3, 2, Rgb([255, 128, 0]));
     let x = segnet_input(&rgb, &Device::default());
@@ -213,7 +213,7 @@ fn segnet_input_is_normalised_on_0_255_and_zero_padded() {
 
 #[test]
 fn a_70x50_frame_gives_a_70x50_label_map_of_the_cropped_argmax() {
-    let _rng = pam_infer::device_rng::turn();
+    let _rng = pam_infer::device_rng::lock();
     let device = Device::default();
     let classes = 4;
     let net = seeded_net(&SegNetConfig::new(classes).with_width(4), 7, &device);
@@ -239,7 +239,7 @@ fn a_70x50_frame_gives_a_70x50_label_map_of_the_cropped_argmax() {
 
 #[test]
 fn same_seed_same_network_and_labels() {
-    let _rng = pam_infer::device_rng::turn();
+    let _rng = pam_infer::device_rng::lock();
     let device = Device::default();
     let config = SegNetConfig::new(3).with_width(4);
     let input = random_tensor([1, 3, 32, 64], 9, &device);
@@ -256,7 +256,7 @@ fn same_seed_same_network_and_labels() {
 
 #[test]
 fn label_map_masks_and_classes() {
-    let _rng = pam_infer::device_rng::turn();
+    let _rng = pam_infer::device_rng::lock();
     #[rustfmt::skip]
     let labels = vec![
         0, 2, 2, 0,
@@ -287,7 +287,7 @@ fn label_map_masks_and_classes() {
 
 #[test]
 fn an_empty_frame_gives_an_empty_map() {
-    let _rng = pam_infer::device_rng::turn();
+    let _rng = pam_infer::device_rng::lock();
     let device = Device::default();
     let net = seeded_net(&SegNetConfig::new(2).with_width(4), 14, &device);
     let map = segment(&net, &RgbImage::new(0, 0), &device);

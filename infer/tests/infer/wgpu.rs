@@ -39,7 +39,7 @@ fn assert_close(what: &str, a: &[f32], b: &[f32], tolerance: f32) {
 
 #[test]
 fn the_densefusion_pipeline_on_wgpu_gives_flex_poses() {
-    let _rng = pam_infer::device_rng::turn();
+    let _rng = pam_infer::device_rng::lock();
     let Some(dir) = common::shared("fixtures/densefusion-linemod") else {
         return;
     };

@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 
 use pam_train::Result;
-use pam_train::export::export_bop;
+use pam_train::bop_export::export_bop;
 use scenes::real::MaskSource;
 
 use super::pose::{DataFormat, FileSource, load_models, open_file_source};

@@ -5,7 +5,7 @@ pub mod bench;
 pub mod classify;
 pub mod export;
 pub mod pose;
+pub mod pose_seeds;
 pub mod presets;
 pub mod quickstart;
-pub mod restarts;
 pub mod seg;

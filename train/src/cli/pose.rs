@@ -539,7 +539,7 @@ pub fn prepare(args: &PoseArgs) -> Result<Prepared> {
     })
 }
 
-/// One run (`--seeds` runs go through `restarts`, which starts one of these per seed).
+/// One run (`--seeds` runs go through `pose_seeds`, which starts one of these per seed).
 pub fn run(args: PoseArgs) -> Result<()> {
     // Bad device names fail before the data is indexed.
     let devices: Vec<_> = match &args.devices {

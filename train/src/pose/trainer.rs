@@ -465,7 +465,7 @@ mod tests {
         .with_accumulation(3);
         config.refine_accumulation = 3;
         // The initialisation draws from the process's generator, which other tests share.
-        let _rng = pam_infer::device_rng::turn();
+        let _rng = pam_infer::device_rng::lock();
         let mut trainer = PoseTrainer::on_devices(config, devices).unwrap();
         trainer.seed_epoch(1);
         if refine {

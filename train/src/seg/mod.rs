@@ -17,16 +17,16 @@
 
 pub mod config;
 pub mod data;
-pub mod export;
 pub mod labels;
 pub mod loss;
 pub mod run;
 pub mod summary;
 pub mod trainer;
+pub mod weights_folder;
 
 pub use config::{SegAugmentConfig, SegTrainingConfig};
-pub use export::{SegExport, export_into};
 pub use labels::{ClassMap, label_map};
 pub use run::{run_seg_training, run_seg_training_on};
 pub use summary::{SegEpochMetrics, SegRunSummary};
 pub use trainer::SegTrainer;
+pub use weights_folder::{SegExport, export_into};

@@ -20,10 +20,10 @@ use super::data::{
     SegFrames, SegSample, Stream, augment, epoch_order, frame_sample, stream_rng, stream_seed,
     validation_subset,
 };
-use super::export::{SEG_EXPORT_FORMAT, SegExport, write_export};
 use super::labels::ClassMap;
 use super::summary::{SegEpochMetrics, SegRunSummary};
 use super::trainer::{SegTrainer, evaluate};
+use super::weights_folder::{SEG_EXPORT_FORMAT, SegExport, write_export};
 use crate::error::{Result, TrainError};
 use crate::run_dir::{CONFIG_FILE, RunDir};
 use crate::scores::{Confusion, Evaluation, StepStats};

@@ -3,11 +3,11 @@
 use burn::prelude::*;
 use pam_train::classify::{ClassifyBenchConfig, run_classify_bench};
 
-use crate::common::device_rng_turn;
+use crate::common::lock_device_rng;
 
 #[test]
 fn the_bench_times_four_networks() {
-    let _turn = device_rng_turn();
+    let _turn = lock_device_rng();
     let report = run_classify_bench(&ClassifyBenchConfig {
         batch: 2,
         points: 64,

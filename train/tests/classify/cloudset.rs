@@ -7,7 +7,7 @@ use pam_train::classify::{ClassSamples, CloudSetSplit, SyntheticShapes, run_clas
 use scenes::clouds::{PointCloud, ResampledWriter, Split};
 use scenes::glam::Vec3;
 
-use crate::common::{device_rng_turn, tiny_pointnet};
+use crate::common::{lock_device_rng, tiny_pointnet};
 
 /// 3 classes, 4 training and 2 test clouds each, 80 points per file.
 fn write_set(root: &std::path::Path) {
@@ -51,7 +51,7 @@ fn a_written_set_reads_back_by_split_and_trains() {
     assert_eq!(per_class, [4, 4, 4]);
     assert!(train.cloud(12).is_err());
 
-    let _turn = device_rng_turn();
+    let _turn = lock_device_rng();
     let runs = tempfile::tempdir().unwrap();
     let summary = run_classify_training(
         &tiny_pointnet(1e-3).with_epochs(1),

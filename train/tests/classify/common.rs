@@ -3,7 +3,7 @@
 use pam_infer::model::classify::{ClassifierConfig, PointNetConfig};
 use pam_train::classify::{ClassifyTrainingConfig, LrSchedule, OptimizerConfig};
 
-pub use pam_infer::device_rng::turn as device_rng_turn;
+pub use pam_infer::device_rng::lock as lock_device_rng;
 
 /// Plain PointNet on 3 classes, Adam at `lr`, constant rate.
 pub fn tiny_pointnet(lr: f64) -> ClassifyTrainingConfig {

@@ -10,7 +10,7 @@ use pam_train::classify::{
     ClassifyAugmentConfig, ClassifyTrainingConfig, SyntheticShapes, run_classify_training,
 };
 
-use crate::common::{device_rng_turn, tiny_pointnet};
+use crate::common::{lock_device_rng, tiny_pointnet};
 
 fn tiny_run(epochs: usize) -> ClassifyTrainingConfig {
     // PointNet's augmentation and DGCNN's label smoothing, so that every random stream and the
@@ -45,7 +45,7 @@ fn metric_lines(run: &Path) -> Vec<serde_json::Value> {
 
 #[test]
 fn a_resumed_run_ends_where_an_uninterrupted_one_does() {
-    let _turn = device_rng_turn();
+    let _turn = lock_device_rng();
     // 3 classes x 3 clouds: batches of 4 leave one cloud out each epoch.
     let train = SyntheticShapes {
         per_class: 3,

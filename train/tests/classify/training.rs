@@ -5,11 +5,11 @@ use pam_train::classify::data::{AugmentAt, epoch_order, load_batch, train_batche
 use pam_train::classify::{ClassifyAugmentConfig, ClassifyTrainer, SyntheticShapes};
 use pam_train::scores::StepStats;
 
-use crate::common::{device_rng_turn, tiny_pointnet};
+use crate::common::{lock_device_rng, tiny_pointnet};
 
 #[test]
 fn pointnet_learns_three_shapes_past_90_percent() {
-    let _turn = device_rng_turn();
+    let _turn = lock_device_rng();
     // 3 classes x 8 clouds x 64 points, batches of 8, PointNet's rotation and jitter.
     let config = tiny_pointnet(1e-3)
         .with_batch_size(8)

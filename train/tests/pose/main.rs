@@ -2,8 +2,8 @@
 //! below 5 mm), a resumed run continues exactly where it stopped, and several seeds side by
 //! side keep the one that validates best.
 
+mod best_seed;
 mod overfit;
-mod restarts;
 mod resume;
 
 use std::path::Path;

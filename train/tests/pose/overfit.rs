@@ -11,7 +11,7 @@ use scenes::catalogue::{Catalogue, CatalogueOptions};
 
 #[test]
 fn one_sample_overfits_below_5_mm() {
-    let _serial = pam_infer::device_rng::turn();
+    let _serial = pam_infer::device_rng::lock();
     let dir = tempfile::tempdir().unwrap();
     super::render(dir.path(), 1, 1, 5);
     let catalogue = Catalogue::load(dir.path(), &CatalogueOptions::default()).unwrap();

@@ -85,7 +85,7 @@ fn whole_and_resumed(data: &Path, runs: &Path, batch_size: usize) -> (PathBuf, P
 
 #[test]
 fn a_resumed_run_continues_exactly() {
-    let _serial = pam_infer::device_rng::turn();
+    let _serial = pam_infer::device_rng::lock();
     let data = tempfile::tempdir().unwrap();
     super::render(data.path(), 1, 2, 11);
     let runs = tempfile::tempdir().unwrap();
@@ -116,7 +116,7 @@ fn a_resumed_run_continues_exactly() {
 /// its end too), and a resumed batched run continues exactly as well.
 #[test]
 fn a_batched_run_trains_every_sample_and_resumes_exactly() {
-    let _serial = pam_infer::device_rng::turn();
+    let _serial = pam_infer::device_rng::lock();
     let data = tempfile::tempdir().unwrap();
     super::render(data.path(), 1, 2, 11);
     let runs = tempfile::tempdir().unwrap();

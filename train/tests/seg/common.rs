@@ -8,7 +8,7 @@ use pam_render::job::{JobConfig, run_job};
 use scenes::preset::Preset;
 use scenes::{AnnotatedFrame, AnnotatedObject, Intrinsics, Pose};
 
-pub use pam_infer::device_rng::turn as device_rng_turn;
+pub use pam_infer::device_rng::lock as lock_device_rng;
 
 /// A mask of `w x h` with 255 inside the half-open box `[x0, x1) x [y0, y1)`.
 pub fn box_mask(w: u32, h: u32, [x0, y0, x1, y1]: [u32; 4]) -> GrayImage {

@@ -13,7 +13,7 @@ use pam_infer::weights::{ModelCard, Provenance, Weights};
 use pam_train::seg::data::SegFrames;
 use pam_train::seg::{SegTrainingConfig, export_into, run_seg_training, run_seg_training_on};
 
-use crate::common::{device_rng_turn, render_tiny};
+use crate::common::{lock_device_rng, render_tiny};
 
 fn tiny_config(objects: usize, epochs: usize) -> SegTrainingConfig {
     SegTrainingConfig::new(SegNetConfig::new(objects + 1).with_width(4))
@@ -44,7 +44,7 @@ fn metric_lines(run: &Path) -> Vec<serde_json::Value> {
 
 #[test]
 fn a_resumed_run_ends_where_an_uninterrupted_one_does() {
-    let _turn = device_rng_turn();
+    let _turn = lock_device_rng();
     let data = tempfile::tempdir().unwrap();
     let objects = render_tiny(data.path(), 2, 5);
     let split = data.path().join("train_pbr");
@@ -145,7 +145,7 @@ fn a_resumed_run_ends_where_an_uninterrupted_one_does() {
 
 #[test]
 fn a_run_folder_keeps_its_config() {
-    let _turn = device_rng_turn();
+    let _turn = lock_device_rng();
     let data = tempfile::tempdir().unwrap();
     let objects = render_tiny(data.path(), 1, 9);
     let frames = SegFrames::open_bop(&data.path().join("train_pbr")).unwrap();
@@ -191,7 +191,7 @@ fn a_run_folder_keeps_its_config() {
 
 #[test]
 fn the_best_network_merges_into_a_weights_folder() {
-    let _turn = device_rng_turn();
+    let _turn = lock_device_rng();
     let data = tempfile::tempdir().unwrap();
     let objects = render_tiny(data.path(), 1, 13);
     let split = data.path().join("train_pbr");

@@ -9,11 +9,11 @@ use pam_train::seg::{ClassMap, SegTrainer, SegTrainingConfig};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::common::{box_mask, device_rng_turn, frame};
+use crate::common::{box_mask, frame, lock_device_rng};
 
 #[test]
 fn a_few_dozen_steps_fit_one_frame() {
-    let _turn = device_rng_turn();
+    let _turn = lock_device_rng();
     let (w, h) = (64u32, 64u32);
     let red = [8, 8, 32, 32];
     let blue = [36, 30, 60, 50];

@@ -5,7 +5,7 @@
 #[path = "../../../scenes/tests/common/mod.rs"]
 mod common;
 
-mod export;
+mod bop_export;
 mod linemod;
 mod online;
 mod support;

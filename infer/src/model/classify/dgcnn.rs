@@ -252,7 +252,7 @@ mod tests {
 
     #[test]
     fn plain_dgcnn_has_1_809_576_parameters() {
-        let _rng = crate::device_rng::turn();
+        let _rng = crate::device_rng::lock();
         // PyTorch-style counts: weights (+ biases), BatchNorm gamma + beta.
         let bn = |c: usize| 2 * c;
         let edge = |c_in: usize, c_out: usize| 2 * c_in * c_out + bn(c_out);
@@ -270,7 +270,7 @@ mod tests {
 
     #[test]
     fn pams_add_the_design_notes_18_980_and_210_945() {
-        let _rng = crate::device_rng::turn();
+        let _rng = crate::device_rng::lock();
         let device = Device::flex();
         let plain = trainable_params(&DgcnnConfig::plain().init(&device));
         let with = DgcnnConfig::new().init(&device);

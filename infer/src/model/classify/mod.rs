@@ -134,7 +134,7 @@ mod tests {
 
     #[test]
     fn counts_split_trained_weights_from_batchnorm_state() {
-        let _rng = crate::device_rng::turn();
+        let _rng = crate::device_rng::lock();
         let device = Device::flex();
         let net = ClassifierConfig::Dgcnn(DgcnnConfig::new()).init(&device);
         let counts = net.param_counts();

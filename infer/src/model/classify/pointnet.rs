@@ -211,7 +211,7 @@ mod tests {
 
     #[test]
     fn plain_pointnet_has_3_480_049_parameters() {
-        let _rng = crate::device_rng::turn();
+        let _rng = crate::device_rng::lock();
         // T-Net(K): conv K->64, 64->128, 128->1024 (+BN), fc 1024->512, 512->256 (+BN), fc 256->K*K.
         let tnet = |k: usize| {
             conv_bn(k, 64)
@@ -254,7 +254,7 @@ mod tests {
 
     #[test]
     fn pams_add_the_design_notes_945_3_521_and_210_945() {
-        let _rng = crate::device_rng::turn();
+        let _rng = crate::device_rng::lock();
         let device = Device::flex();
         let plain = trainable_params(&PointNetConfig::plain().init(&device));
         let with = PointNetConfig::new().init(&device);

@@ -1,7 +1,7 @@
 //! `pam-train pose --seeds A,B,...`: the same run once per seed, side by side, one
 //! `pam-train pose` process each with an equal share of the threads, into `OUT/seed-S/`; when
 //! all have finished, the best weights of the seed with the lowest validation distance are
-//! copied to `OUT/best/` (`pam_train::pose::restarts`).
+//! copied to `OUT/best/` (`pam_train::pose::best_seed`).
 //!
 //! Separate processes because burn's flex backend computes on one global thread pool and
 //! draws from one global generator: two runs in one process would share both.
@@ -13,7 +13,7 @@ use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
-use pam_train::pose::restarts::{SeedResult, install_choice, seed_dir, seed_result};
+use pam_train::pose::best_seed::{SeedResult, install_choice, seed_dir, seed_result};
 use pam_train::run_dir::CONFIG_FILE;
 use pam_train::{Result, TrainError};
 

@@ -1,8 +1,8 @@
 //! `export_bop` writes a real frame as a BOP split that reads back as the same frame: the
 //! shared LineMod ape frame, exported and opened as a BOP source.
 
+use pam_train::bop_export::export_bop;
 use pam_train::data::{BopSource, FrameSource, LinemodFrames, LinemodSource};
-use pam_train::export::export_bop;
 use scenes::catalogue::{Catalogue, CatalogueOptions, ObjectRef};
 use scenes::real::MaskSource;
 

@@ -7,7 +7,7 @@ use std::process::{Command, Output};
 use pam_infer::model::PoseNetConfig;
 use pam_train::data::SampleOptions;
 use pam_train::pose::PoseTrainingConfig;
-use pam_train::pose::restarts::{RESTARTS_FILE, RestartsSummary};
+use pam_train::pose::best_seed::{RESTARTS_FILE, RestartsSummary};
 use scenes::catalogue::{Catalogue, CatalogueOptions};
 
 fn pose(data: &Path, config: &Path, out: &Path, seeds: &str, extra: &[&str]) -> Output {

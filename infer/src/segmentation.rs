@@ -5,10 +5,10 @@
 //! a class index stands for is the caller's business (the model card's class list), so that
 //! this module does not depend on a dataset's object ids.
 //!
-//! Input normalisation, as DenseFusion's vanilla segmentation does it: the design note's §7
-//! does not say, but its `vanilla_segmentation/data_controller.py` applies torchvision's
-//! ImageNet `Normalize(mean, std)` to the **0-255** float values, the same quirk as the pose
-//! network's crop (design §2.5, [`crate::pipeline::normalise`]), so inputs reach about +-1100.
+//! Input normalisation, as DenseFusion's vanilla segmentation does it: its
+//! `vanilla_segmentation/data_controller.py` applies torchvision's ImageNet
+//! `Normalize(mean, std)` to the **0-255** float values, the same quirk as the pose network's
+//! crop ([`crate::pipeline::normalise`]), so inputs reach about +-1100.
 //! A SegNet trained by that code expects exactly this, so it is reproduced here (and the
 //! training side must feed its images the same way, through [`segnet_input`]).
 

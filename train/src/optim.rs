@@ -2,7 +2,7 @@
 //!
 //! Why: burn's `Adam` updates a parameter through about ten whole-tensor operations (the two
 //! moments, the square, the root, the quotient, the scaled difference), each a full read and
-//! write of the parameter's size. On flex that cost 31-34 ms a step for the CPU-sized pose
+//! write of the parameter's size. On flex that costs 31-34 ms a step for the CPU-sized pose
 //! network's 4.1 M parameters on this project's 2-core machine; the quick recipe steps every
 //! second sample. Here the host reads the parameter, its gradient and both moments once and
 //! writes the three results once.

@@ -23,8 +23,8 @@ use crate::data::{BopSource, Loader, LoaderOptions, ObjectTable, Pastes};
 use crate::error::{Result, TrainError};
 use crate::pose::{PoseRunData, PoseRunSummary, PoseTrainingConfig, run_pose_training};
 
-/// How big the quickstart is. The defaults took 7.5 minutes (11 CPU-minutes) on an idle
-/// 2-core VM, release build.
+/// How big the quickstart is. The defaults are sized to finish in minutes on a 2-core CPU
+/// (the README gives the measured time).
 #[derive(Debug, Clone)]
 pub struct Quickstart {
     pub out: PathBuf,

@@ -1,4 +1,4 @@
-//! DenseFusion's schedule (design §5): the learning rate and the confidence weight `w` decay
+//! DenseFusion's schedule (`tools/train.py`): the learning rate and the confidence weight `w` decay
 //! once when the best validation distance first falls below `decay_margin` (or, for runs too
 //! short to reach it, after a given epoch), and training moves
 //! from the estimator to the refiner once it first falls below `refine_margin`.

@@ -93,8 +93,8 @@ pub fn pointwise_1x1(conv: &Conv2d) -> bool {
 /// The 1x1 convolution of `x` `[B, C_in, H, W]` with `weight` `[C_out, C_in, 1, 1]`, no bias,
 /// as one matrix product `[C_out, C_in] x [C_in, H W]` per sample. burn's convolution backward
 /// computes a 1x1 kernel's weight gradient as a convolution with the output gradient as an
-/// `H x W` kernel, one matrix-vector product per input channel: for the pyramid pooling's
-/// 2560->1024 bottleneck at 15x20 that was 69 of its 74 ms forward and backward (docs/train.md).
+/// `H x W` kernel, one matrix-vector product per input channel, which dominates the pyramid
+/// pooling's 2560->1024 bottleneck forward and backward (docs/train.md).
 /// A matmul's backward is two matrix products.
 pub(crate) fn matmul_1x1(x: Tensor<4>, weight: Tensor<4>) -> Tensor<4> {
     let [b, c_in, h, w] = x.dims();

@@ -7,9 +7,9 @@
 //!   `[B, 1, N]`;
 //! - `F' = F + F * sigmoid(A_C + A_G)`, the paper's sum combination (BAM's code multiplies).
 //!
-//! The paper gives no code; the layer table follows docs/infer.md (after the design note's
-//! section 8.3). CAP has no BatchNorm by default: DenseFusion trains with one sample per forward
-//! pass, and a BatchNorm over a batch of one has no statistics.
+//! The paper gives no code; the layer table follows docs/infer.md ("PAM and its options"). CAP has
+//! no BatchNorm by default: DenseFusion trains with one sample per forward pass, and a BatchNorm
+//! over a batch of one has no statistics.
 
 use burn::nn::{BatchNorm, BatchNormConfig, Linear, LinearConfig};
 use burn::prelude::*;

@@ -1,5 +1,5 @@
-//! DenseFusion's vanilla SegNet (design note §7.1): the per-pixel object segmentation that gives
-//! the LineMOD evaluation its masks.
+//! DenseFusion's vanilla SegNet (`vanilla_segmentation/segnet.py`): the per-pixel object
+//! segmentation that gives the LineMOD evaluation its masks.
 //!
 //! An encoder of five conv stages, each ending in a 2x2 max-pool that keeps the argmax indices,
 //! and a mirrored decoder that max-unpools with those indices (values go back to where the

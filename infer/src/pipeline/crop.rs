@@ -1,4 +1,5 @@
-//! Pixel boxes and DenseFusion's crop rule (the "border list", design §2.2).
+//! Pixel boxes and DenseFusion's crop rule (the "border list" of `get_bbox` in
+//! `datasets/*/dataset.py`).
 //!
 //! DenseFusion feeds the colour encoder a rectangular crop whose sides are multiples of 40
 //! pixels, so that the encoder's stride of 8 gives whole feature maps. The crop is derived
@@ -148,8 +149,8 @@ fn crop_axis(lo: u32, hi: u32, size: u32) -> (u32, u32) {
     (a.max(0) as u32, b as u32)
 }
 
-/// DenseFusion's crop around the tight box `tight` in a `width` x `height` image (design
-/// §2.2): each side is replaced by the next border value strictly above it (a side equal to a
+/// DenseFusion's crop around the tight box `tight` in a `width` x `height` image (`get_bbox`):
+/// each side is replaced by the next border value strictly above it (a side equal to a
 /// border is kept), the box is recentred on `int((min + max) / 2)` with `centre -/+ side / 2`,
 /// then shifted back inside the image keeping its size.
 ///

@@ -1,4 +1,5 @@
-//! The colour input of the network: DenseFusion's crop, normalised as it does it (design §2.5).
+//! The colour input of the network: DenseFusion's crop, normalised as it does it
+//! (`datasets/*/dataset.py`).
 //!
 //! DenseFusion applies torchvision's ImageNet `Normalize` to the **0-255** values, not to
 //! 0-1 values as the mean and std are meant for, so its inputs reach about +-1100. The

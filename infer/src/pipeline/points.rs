@@ -1,5 +1,5 @@
-//! DenseFusion's point sampling (design §2.3): pick the object's pixels with depth inside the
-//! crop, draw exactly `num_points` of them, and back-project them to a cloud in metres.
+//! DenseFusion's point sampling (`datasets/*/dataset.py`): pick the object's pixels with depth
+//! inside the crop, draw exactly `num_points` of them, and back-project them to a cloud in metres.
 //!
 //! The indices (`choose`) later select the per-pixel colour embeddings of the crop, so they
 //! are flat row-major indices into the crop, and the cloud is in the same order.
@@ -45,7 +45,7 @@ impl PointSample {
 /// run; its distribution does.
 ///
 /// Each chosen pixel (column `u`, row `v`, full-image coordinates) with depth `d` mm becomes
-/// `Z = d / 1000`, `X = (u - cx) Z / fx`, `Y = (v - cy) Z / fy` (design §1), computed in f64
+/// `Z = d / 1000`, `X = (u - cx) Z / fx`, `Y = (v - cy) Z / fy` (as `dataset.py`), computed in f64
 /// and rounded once to f32, which agrees with DenseFusion's f32 arithmetic to rounding.
 ///
 /// No pixel of the object in the crop gives [`NotEstimated::EmptyMask`]; object pixels

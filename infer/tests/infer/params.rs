@@ -14,7 +14,7 @@ fn densefusion_linemod_posenet_has_21_440_800_parameters() {
     let _rng = pam_infer::device_rng::lock();
     let net = PoseNetConfig::densefusion(500, 13).init(&device());
     assert_eq!(trainable_params(&net), 21_440_800);
-    // Blocks from the design note's section 3.6.
+    // Its blocks: the colour network, its ResNet-18 and the fusion trunk.
     assert_eq!(trainable_params(&net.cnn), 17_455_224);
     assert_eq!(trainable_params(&net.cnn.feats), 11_166_912);
     assert_eq!(trainable_params(&net.feat), 675_904);
@@ -60,7 +60,7 @@ fn pam_layout_a_adds_the_papers_0_35_m() {
 #[test]
 fn one_pam_at_640_channels_matches_the_hand_count() {
     let _rng = pam_infer::device_rng::lock();
-    // CAP 51,880 (51,960 with BAM's BatchNorm) + GAP 30,921 for C = 640, r = 16 (design note 8.4).
+    // CAP 51,880 (51,960 with BAM's BatchNorm) + GAP 30,921 for C = 640, r = 16, counted by hand.
     let pam = PamConfig::new().init(640, &device());
     assert_eq!(trainable_params(&pam.channel.unwrap()), 51_880);
     let bam = PamConfig::new()

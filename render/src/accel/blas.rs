@@ -37,7 +37,7 @@ pub struct LocalHit {
 }
 
 /// `medium_build` with 4x its reinsertion passes: a slightly better tree (packet traversal
-/// measured about 5-10 % faster on clutter frames) for a build that runs once per mesh per run.
+/// about 5-10 % faster on clutter frames) for a build that runs once per mesh per run.
 fn blas_params() -> BvhBuildParams {
     BvhBuildParams {
         reinsertion_batch_ratio: 0.2,
@@ -46,9 +46,8 @@ fn blas_params() -> BvhBuildParams {
 }
 
 impl Blas {
-    /// Builds the BVH of `mesh` (positions in mm). `medium_build` measured the best trade-off
-    /// between build time and traversal speed on YCB-sized meshes (renderer.md 1.7); see
-    /// [`blas_params`].
+    /// Builds the BVH of `mesh` (positions in mm). `medium_build` is the best trade-off between
+    /// build time and traversal speed on YCB-sized meshes; see [`blas_params`].
     pub fn build(mesh: &Mesh) -> Blas {
         let tris: Vec<Triangle> = mesh
             .triangles

@@ -1,8 +1,8 @@
 //! Scene presets: the TOML files that configure the renderer completely.
 //!
 //! `pam-render --preset builtin|ycbv|lm|FILE.toml` takes one [`Preset`]. The sections follow
-//! BlenderProc's BOP recipes (renderer design notes §2-§5), so a BlenderProc user finds the
-//! knobs they know:
+//! BlenderProc's BOP recipes (its `examples/datasets/bop_challenge`), so a BlenderProc user finds
+//! the knobs they know:
 //!
 //! | section | what |
 //! |---|---|

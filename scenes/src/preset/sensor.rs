@@ -11,7 +11,7 @@ use super::range::Range;
 
 /// Which sensor's axial depth noise to imitate. The size of the noise is set by
 /// `sigma_at_1m_mm` and `sigma_z_exponent`: `sigma(z) = sigma_at_1m_mm * (z / 1000 mm) ^
-/// sigma_z_exponent`. Typical values (renderer design notes §5):
+/// sigma_z_exponent`. Typical values, from the sources the first column names:
 ///
 /// | model | sigma_at_1m_mm | sigma_z_exponent | extra artefacts the renderer adds |
 /// |---|---|---|---|

@@ -41,7 +41,7 @@ fn the_ape_frame_reads_as_the_files_say() {
     assert_eq!(ape.gt().len(), 1);
     let f = ape.frame(0, MaskSource::GroundTruth).unwrap();
     assert_eq!(f.rgb.dimensions(), (640, 480));
-    // No info.yml here: the LineMod camera (design §2.1).
+    // No info.yml here: the LineMod camera (DenseFusion's `datasets/linemod/dataset.py`).
     assert_eq!(f.intrinsics, Intrinsics::LINEMOD);
     assert_eq!(f.objects.len(), 1);
     let o = &f.objects[0];

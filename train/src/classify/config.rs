@@ -1,10 +1,10 @@
-//! What a classification run is (design note §9): the network, the optimiser and its schedule,
-//! the batch, epochs and points per cloud, the augmentation, the label smoothing and the seed.
-//! Written to the run folder's `config.json`; `--resume` continues with it.
+//! What a classification run is: the network, the optimiser and its schedule, the batch, epochs and
+//! points per cloud, the augmentation, the label smoothing and the seed. Written to the run
+//! folder's `config.json`; `--resume` continues with it.
 //!
 //! The presets follow the original code: [`ClassifyTrainingConfig::pointnet`]
 //! (charlesq34/pointnet `train.py`) and [`ClassifyTrainingConfig::dgcnn`] (WangYueFt/dgcnn
-//! `pytorch/main.py`), with or without the design note's PAM sites, and
+//! `pytorch/main.py`), with or without PAMs at the paper's sites, and
 //! [`ClassifyTrainingConfig::quick`] to shorten either for a 2-core CPU.
 
 use std::f64::consts::PI;
@@ -223,7 +223,8 @@ pub struct ClassifyTrainingConfig {
 impl ClassifyTrainingConfig {
     /// PointNet as trained by charlesq34/pointnet: Adam 1e-3, batch 32, 250 epochs, the rate
     /// times 0.7 every 20 epochs down to 1e-5, the feature-transform regulariser (part of the
-    /// network's output), rotation and jitter. `pam`: PAMs at the design note's sites.
+    /// network's output), rotation and jitter. `pam`: PAMs at the paper's sites (after the 64-,
+    /// 128- and 1024-d shared-MLP outputs).
     pub fn pointnet(num_classes: usize, pam: bool) -> Self {
         let net = if pam {
             PointNetConfig::new()
@@ -244,7 +245,7 @@ impl ClassifyTrainingConfig {
 
     /// DGCNN as trained by WangYueFt/dgcnn: SGD 0.1 with momentum 0.9 and weight decay 1e-4,
     /// cosine to 1e-3 over 250 epochs, batch 32, label smoothing 0.2, scale and shift,
-    /// shuffled points. `pam`: PAMs at the design note's sites.
+    /// shuffled points. `pam`: PAMs at the paper's sites (after each EdgeConv).
     pub fn dgcnn(num_classes: usize, pam: bool) -> Self {
         let net = if pam {
             DgcnnConfig::new()

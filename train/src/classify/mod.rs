@@ -1,5 +1,5 @@
-//! Training the ModelNet40 classifiers of the design note (§9): PointNet and DGCNN, each with
-//! or without PAMs, as pam-infer defines them ([`pam_infer::model::classify`]).
+//! Training the ModelNet40 classifiers of the PAM paper (Song, Lee and Kim 2020): PointNet and
+//! DGCNN, each with or without PAMs, as pam-infer defines them ([`pam_infer::model::classify`]).
 //!
 //! - [`config`]: the run's settings and the `pointnet` / `dgcnn` presets (and `quick`);
 //! - [`data`]: where clouds come from ([`ClassSamples`]), epoch order, batches, augmentation;

@@ -50,8 +50,8 @@ pub struct ClassifyArgs {
     /// pointnet or dgcnn (default on --resume: the run's own config).
     #[arg(long)]
     pub model: Option<String>,
-    /// Put PAMs at the design note's sites (PointNet: after the 64-, 128- and 1024-d shared
-    /// MLP outputs; DGCNN: after each EdgeConv).
+    /// Put PAMs at the paper's sites (PointNet: after the 64-, 128- and 1024-d shared MLP outputs;
+    /// DGCNN: after each EdgeConv).
     #[arg(long)]
     pub pam: bool,
     /// original (the paper's schedule, 250 epochs) or quick (12 epochs, for a CPU).

@@ -1,5 +1,5 @@
 //! torchvision's `ColorJitter` on 8-bit RGB images, as DenseFusion applies it to every
-//! training frame and every pasted image (design §2.6).
+//! training frame and every pasted image (`datasets/ycb/dataset.py`).
 //!
 //! The four adjustments follow torchvision's tensor definitions (`functional_tensor`) for
 //! `uint8` images: each works in f32 and converts back to 8 bits by truncation, clamped to

@@ -1,10 +1,10 @@
 //! The objects of a training run: each one's class index, its symmetric flag and a fixed pool
 //! of model points in metres.
 //!
-//! DenseFusion draws a fresh subset of M mesh vertices for every sample (design §2.4). Our
-//! procedural meshes have few or unevenly spread vertices (a box has 8), so each object gets a
-//! pool of points drawn uniformly over its surface once, from the run's seed, and every sample
-//! takes a fresh random subset of M of the pool.
+//! DenseFusion draws a fresh subset of M mesh vertices for every sample
+//! (`datasets/*/dataset.py`). Our procedural meshes have few or unevenly spread vertices (a box
+//! has 8), so each object gets a pool of points drawn uniformly over its surface once, from the
+//! run's seed, and every sample takes a fresh random subset of M of the pool.
 
 use std::collections::BTreeMap;
 

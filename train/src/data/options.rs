@@ -1,5 +1,6 @@
 //! How training samples are made: point counts, the crop rule and the augmentations, with
-//! DenseFusion's LineMod and YCB-Video settings as presets (design §2.2-2.6).
+//! DenseFusion's LineMod and YCB-Video settings as presets (`datasets/linemod/dataset.py`,
+//! `datasets/ycb/dataset.py`).
 //!
 //! The options are serde types so that a training config can hold them as a table; every
 //! field has a default (DenseFusion's YCB-Video settings), and unknown fields are refused.
@@ -9,7 +10,7 @@ use serde::{Deserialize, Serialize};
 use super::jitter::ColorJitter;
 use crate::error::{Result, TrainError};
 
-/// Which tight box the crop is grown from (design §2.2).
+/// Which tight box the crop is grown from (DenseFusion's `get_bbox` in `datasets/*/dataset.py`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum CropRule {

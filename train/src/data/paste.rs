@@ -1,5 +1,5 @@
-//! The pasting augmentations of DenseFusion's YCB-Video loader (design §2.6): a background
-//! behind the objects, and instances of another frame pasted over the object.
+//! The pasting augmentations of DenseFusion's YCB-Video loader (`datasets/ycb/dataset.py`): a
+//! background behind the objects, and instances of another frame pasted over the object.
 //!
 //! - Background: the pixels of the crop that belong to no annotated instance are replaced by
 //!   a random image (from a folder, or the colour image of a random frame), jittered like the

@@ -1,12 +1,12 @@
 //! One DenseFusion training sample, built from one instance of an annotated frame, and the
 //! tensors the networks take from it.
 //!
-//! The steps follow DenseFusion's loaders (design §2): the instance's visible mask (occluded
-//! by pasted instances when that augmentation is on), the border-list crop around its box,
-//! N points from the mask pixels with depth, the jittered and pasted colour crop normalised
-//! as DenseFusion does, M model points with their posed copies as the target, and the
-//! translation noise added to the cloud and the target alike. The crop, the point sampling
-//! and the normalisation are `pam-infer`'s, so training and inference see the same inputs.
+//! The steps follow DenseFusion's loaders (`datasets/*/dataset.py`): the instance's visible mask
+//! (occluded by pasted instances when that augmentation is on), the border-list crop around its
+//! box, N points from the mask pixels with depth, the jittered and pasted colour crop normalised as
+//! DenseFusion does, M model points with their posed copies as the target, and the translation
+//! noise added to the cloud and the target alike. The crop, the point sampling and the
+//! normalisation are `pam-infer`'s, so training and inference see the same inputs.
 //!
 //! Every random decision draws from its own stream of the sample's seed, so the sample is a
 //! function of (frame, instance, objects, options, pastes, seed) alone.
@@ -77,7 +77,7 @@ pub struct PoseSample {
     pub source: SampleSource,
 }
 
-/// A sample's tensors, batch of one (DenseFusion trains with batch 1, design §1).
+/// A sample's tensors, batch of one (DenseFusion trains with batch 1, `tools/train.py`).
 #[derive(Debug, Clone)]
 pub struct PoseTensors {
     /// `[1, 3, H, W]`.

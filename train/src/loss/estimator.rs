@@ -1,7 +1,7 @@
-//! The estimator's loss (DenseFusion `loss.py`, design §4.1): every input point i proposes a
-//! pose (R_i, p_i + t_i); its distance D_i is ADD over the model points (or ADD-S with each
-//! predicted point matched to its nearest target point, for symmetric objects), and the loss
-//! is `mean_i (D_i c_i - w log c_i)` with the point's confidence c_i.
+//! The estimator's loss (DenseFusion `lib/loss.py`): every input point i proposes a pose
+//! (R_i, p_i + t_i); its distance D_i is ADD over the model points (or ADD-S with each predicted
+//! point matched to its nearest target point, for symmetric objects), and the loss is
+//! `mean_i (D_i c_i - w log c_i)` with the point's confidence c_i.
 //!
 //! The N x M predicted points are laid out `[M, N, 3]` so that all hypotheses come from one
 //! matrix product `model [M, 3] @ [3, 3N]`; there is no per-point host loop.

@@ -1,5 +1,5 @@
-//! DenseFusion's training losses (design §4), for one sample at a time (batch 1; DenseFusion
-//! accumulates gradients over samples instead of batching them).
+//! DenseFusion's training losses (`lib/loss.py`, `lib/loss_refiner.py`), for one sample at a time
+//! (batch 1; DenseFusion accumulates gradients over samples instead of batching them).
 //!
 //! - [`estimator_loss`]: per-point hypotheses scored by ADD (or ADD-S for symmetric objects)
 //!   against the target, weighted by the predicted confidences (`loss.py`). Its

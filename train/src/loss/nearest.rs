@@ -1,14 +1,14 @@
 //! Nearest-target matching for the ADD-S losses: for every predicted point, the index of the
 //! closest target point (k = 1, DenseFusion's `knn` direction: predictions query the targets).
 //!
-//! Why on the host with a k-d tree: the estimator's ADD-S has N·M queries (1000 hypotheses x
-//! 2600 model points = 2.6 M for YCB) against M targets. A device-side pairwise-distance argmin
-//! needs N·M·M distances (6.8 G for YCB, design §10.3) even when chunked, while an exact k-d
-//! tree answers each query in about log M steps and needs memory only for the queries (the
-//! predictions read back once, 12 bytes per point) and the indices. The indices are constants
-//! in the loss (no gradient flows through the matching, as in DenseFusion's Pytorch-1.0
-//! branch), so nothing is lost by leaving the device: the matched targets are gathered back
-//! there and the distances computed on the device, with the gradient through the predictions.
+//! Why on the host with a k-d tree: the estimator's ADD-S has N·M queries (1000 hypotheses x 2600
+//! model points = 2.6 M for YCB) against M targets. A device-side pairwise-distance argmin needs
+//! N·M·M distances (6.8 G for YCB) even when chunked, while an exact k-d tree answers each query in
+//! about log M steps and needs memory only for the queries (the predictions read back once, 12
+//! bytes per point) and the indices. The indices are constants in the loss (no gradient flows
+//! through the matching, as in DenseFusion's Pytorch-1.0 branch), so nothing is lost by leaving the
+//! device: the matched targets are gathered back there and the distances computed on the device,
+//! with the gradient through the predictions.
 //!
 //! The tree is kiddo's exact `ImmutableKdTree` in f32 (the predictions' precision), queried in
 //! fixed-size chunks in parallel with rayon (one kiddo batch query per chunk: kiddo's results

@@ -1,7 +1,7 @@
-//! The refiner's loss (DenseFusion `loss_refiner.py`, design §4.2): the refiner's one pose
-//! correction (R, t) is scored by ADD over the model points, or ADD-S (nearest target point)
-//! for symmetric objects. The target is already in the previous estimate's frame, so the
-//! prediction is `R m + t` with no input point added.
+//! The refiner's loss (DenseFusion `lib/loss_refiner.py`): the refiner's one pose correction (R, t)
+//! is scored by ADD over the model points, or ADD-S (nearest target point) for symmetric objects.
+//! The target is already in the previous estimate's frame, so the prediction is `R m + t` with no
+//! input point added.
 
 use burn::prelude::*;
 

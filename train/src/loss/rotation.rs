@@ -1,6 +1,6 @@
 //! Quaternions to rotation matrices on the device, differentiable, for the losses.
 //!
-//! The convention is DenseFusion's (design §1): scalar first `(w, x, y, z)`, normalised before
+//! The convention is DenseFusion's (`lib/loss.py`): scalar first `(w, x, y, z)`, normalised before
 //! use, and
 //! `R = [[1-2(y²+z²), 2(xy-wz), 2(xz+wy)], [2(xy+wz), 1-2(x²+z²), 2(yz-wx)], [2(xz-wy), 2(yz+wx), 1-2(x²+y²)]]`,
 //! the matrix `scenes::Quaternion::to_matrix` (and so `pam_infer::poses::MetricPose::rotation`)

@@ -1,5 +1,5 @@
 //! The pose training config (`config.json` of every run) and its presets: DenseFusion's
-//! LineMod and YCB-Video schedules (design §5), and `quick`, sized for a 2-core CPU.
+//! LineMod and YCB-Video schedules (`tools/train.py`), and `quick`, sized for a 2-core CPU.
 
 use burn::prelude::*;
 use pam_infer::model::{PamConfig, PamPaths, PoseNetConfig, PoseRefineNetConfig};

@@ -1,6 +1,6 @@
-//! What a segmentation run is: the network, the optimiser, how many images and of what size,
-//! and which augmentations (design note §7.3-7.4). Written to the run folder's `config.json`;
-//! `--resume` continues with it.
+//! What a segmentation run is: the network, the optimiser, how many images and of what size, and
+//! which augmentations (DenseFusion's `vanilla_segmentation/train.py` and `data_controller.py`).
+//! Written to the run folder's `config.json`; `--resume` continues with it.
 
 use std::path::Path;
 
@@ -66,9 +66,9 @@ pub struct SegTrainingConfig {
 }
 
 impl SegTrainingConfig {
-    /// DenseFusion's vanilla segmentation (§7): the full SegNet, Adam 1e-4, batch 3, 5000
-    /// training and 1000 validation images per epoch, 600 epochs, full-size frames, flips and
-    /// pixel noise sigma 5, ColorJitter.
+    /// DenseFusion's vanilla segmentation (`vanilla_segmentation/train.py`): the full SegNet, Adam
+    /// 1e-4, batch 3, 5000 training and 1000 validation images per epoch, 600 epochs, full-size
+    /// frames, flips and pixel noise sigma 5, ColorJitter.
     pub fn densefusion(num_objects: usize) -> Self {
         Self::new(SegNetConfig::densefusion(num_objects + 1)).with_augment(
             SegAugmentConfig::new()

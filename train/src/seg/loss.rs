@@ -1,5 +1,6 @@
-//! The segmentation loss (design note §7.2): cross-entropy of the per-pixel class logits,
-//! averaged over every pixel, as PyTorch's `CrossEntropyLoss` on `[B, C, H, W]` logits.
+//! The segmentation loss (DenseFusion's `vanilla_segmentation/loss.py`): cross-entropy of the
+//! per-pixel class logits, averaged over every pixel, as PyTorch's `CrossEntropyLoss` on
+//! `[B, C, H, W]` logits.
 //!
 //! Written as `log_softmax` over the class axis and a gather of the target class: burn's
 //! `CrossEntropyLoss` takes `[N, C]` logits only, and reshaping `[B, C, H, W]` into it would

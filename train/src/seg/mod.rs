@@ -1,5 +1,5 @@
-//! Training DenseFusion's vanilla SegNet (design note §7): the per-pixel object segmentation
-//! whose masks start the pose pipeline when no masks are given.
+//! Training DenseFusion's vanilla SegNet (`vanilla_segmentation/`): the per-pixel object
+//! segmentation whose masks start the pose pipeline when no masks are given.
 //!
 //! - [`config`]: the run's settings and the `densefusion` / `quick` presets;
 //! - [`labels`]: per-pixel class labels from a frame's visible masks;

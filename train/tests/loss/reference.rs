@@ -1,7 +1,7 @@
-//! An independent host computation of DenseFusion's losses in f64, written from the design's
-//! formulas (§4) without calling the code under test: the rotation from the axis form
-//! `R = (w² - v·v) I + 2 v vᵀ + 2 w [v]×` (not the entry-by-entry formula the crate uses),
-//! per-point loops, brute-force nearest neighbours.
+//! An independent host computation of DenseFusion's losses in f64, written from the formulas of
+//! `lib/loss.py` and `lib/loss_refiner.py` without calling the code under test: the rotation
+//! from the axis form `R = (w² - v·v) I + 2 v vᵀ + 2 w [v]×` (not the entry-by-entry formula
+//! the crate uses), per-point loops, brute-force nearest neighbours.
 
 pub type V3 = [f64; 3];
 pub type M3 = [[f64; 3]; 3];
@@ -96,7 +96,7 @@ pub struct EstimatorInput {
     pub target: Vec<V3>,
 }
 
-/// Design §4.1 on the host.
+/// DenseFusion's estimator loss (`lib/loss.py`) on the host.
 pub fn estimator(input: &EstimatorInput, w: f64, symmetric: bool) -> EstimatorExpected {
     let EstimatorInput {
         rotations,
@@ -140,7 +140,7 @@ pub struct RefinerExpected {
     pub new_target: Vec<V3>,
 }
 
-/// Design §4.2 on the host.
+/// DenseFusion's refiner loss (`lib/loss_refiner.py`) on the host.
 pub fn refiner(
     q: [f64; 4],
     t: V3,

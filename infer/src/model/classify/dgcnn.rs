@@ -39,8 +39,7 @@ pub enum DgcnnSite {
 }
 
 impl DgcnnSite {
-    /// The design note's placement (section 9.3): after x1..x4, +18,980 parameters at r = 16
-    /// with CAP BatchNorm.
+    /// The paper's placement: after x1..x4, +18,980 parameters at r = 16 with CAP BatchNorm.
     pub fn paper() -> Vec<DgcnnSite> {
         vec![
             DgcnnSite::Edge1,

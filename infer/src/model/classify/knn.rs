@@ -78,8 +78,8 @@ fn host_topk(keys: Tensor<3>, k: usize) -> Tensor<3, Int> {
 /// The rows `x[b, idx[b, i, j], :]`: `x [B, N, C]`, `idx [B, N, k]` -> `[B, N, k, C]`.
 ///
 /// One `select` on the flattened `[B * N, C]` rows with per-batch offsets: `select`'s backward
-/// accumulates repeated indices (a point is the neighbour of many), which design/burn.md
-/// section 2.3 records as verified.
+/// accumulates repeated indices (a point is the neighbour of many), as
+/// `gather_backward_accumulates_repeated_neighbours` checks.
 pub fn gather_neighbours(x: Tensor<3>, idx: Tensor<3, Int>) -> Tensor<4> {
     let [b, n, c] = x.dims();
     let [_, _, k] = idx.dims();

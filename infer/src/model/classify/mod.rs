@@ -1,6 +1,6 @@
-//! Point-cloud classifiers for the ModelNet40 experiments (design note, section 9): PointNet
-//! and DGCNN, each with optional PAMs before the global pooling, behind one [`Classifier`] so
-//! training treats them alike.
+//! Point-cloud classifiers for the PAM paper's ModelNet40 experiments: PointNet and DGCNN, each
+//! with optional PAMs before the global pooling, behind one [`Classifier`] so training treats
+//! them alike.
 //!
 //! Input clouds are channels-first `[B, 3, N]`, like DenseFusion's point features.
 
@@ -59,7 +59,7 @@ pub struct ClassifierOutput {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ParamCounts {
     /// Trained parameters, as PyTorch's `sum(p.numel() for p in model.parameters())` counts
-    /// them (BatchNorm gamma and beta, not its running statistics): the design note's numbers.
+    /// them (BatchNorm gamma and beta, not its running statistics), as the papers count them.
     pub trainable: usize,
     /// The part of `trainable` in PAMs.
     pub pam: usize,

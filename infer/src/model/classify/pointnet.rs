@@ -4,8 +4,7 @@
 //! `points [B, 3, N]` -> input T-Net (3x3) -> shared MLP 64, 64 -> feature T-Net (64x64) -> shared
 //! MLP 64, 128, 1024 -> max over the points -> FC 512, 256 (BatchNorm, ReLU, dropout) -> logits.
 //! Every shared-MLP layer is a 1x1 conv with bias, BatchNorm and ReLU, as in the TF original.
-//! PAMs go after the ReLU of the per-point stages named by [`PointNetSite`], before the pooling
-//! (design note, section 9.3).
+//! PAMs go after the ReLU of the per-point stages named by [`PointNetSite`], before the pooling.
 
 use burn::nn::{Dropout, DropoutConfig, Linear, LinearConfig};
 use burn::prelude::*;
@@ -31,8 +30,8 @@ pub enum PointNetSite {
 }
 
 impl PointNetSite {
-    /// The design note's placement (section 9.3): the 64-, 128- and 1024-d outputs of the shared
-    /// MLP after the feature transform, +215,411 parameters at r = 16 with CAP BatchNorm.
+    /// The paper's placement: the 64-, 128- and 1024-d outputs of the shared MLP after the
+    /// feature transform, +215,411 parameters at r = 16 with CAP BatchNorm.
     pub fn paper() -> Vec<PointNetSite> {
         vec![
             PointNetSite::Mlp64,
@@ -68,8 +67,7 @@ pub struct PointNetConfig {
     #[config(default = 0.3)]
     pub dropout: f64,
     /// The PAMs' options. CAP BatchNorm is on: ModelNet40 trains with batch 32, so its batch
-    /// statistics exist, and it is the layout whose counts are the design note's 945 / 3,521 /
-    /// 210,945.
+    /// statistics exist, and it gives the per-site counts 945 / 3,521 / 210,945 the tests pin.
     #[config(default = "PamConfig::new().with_channel_batch_norm(true)")]
     pub pam: PamConfig,
     /// Where the PAMs go; empty: plain PointNet.

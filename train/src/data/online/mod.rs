@@ -22,65 +22,35 @@
 //!
 //! A loader that shuffles reaches a frame's instances at unrelated times, so it renders a
 //! frame about once per sampled instance; one that reads in order renders each frame once.
+//!
+//! - [`OnlineRenderSource`] (here): the virtual dataset and its frames.
+//! - `options`: [`OnlineOptions`] and [`OnlineStats`].
+//! - `composer`: the composer threads and the composed scenes.
+//! - `recent`: the caches (`Recent`).
+//! - `visibility`: the out-of-view test ([`may_be_seen`]).
 
-use std::collections::VecDeque;
-use std::panic::{AssertUnwindSafe, catch_unwind};
+mod composer;
+mod options;
+mod recent;
+mod visibility;
+
+pub use options::{OnlineOptions, OnlineStats};
+pub use visibility::may_be_seen;
+
 use std::path::Path;
+use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::mpsc::{Receiver, Sender, channel};
-use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
-use std::thread::JoinHandle;
 
-use pam_render::camera::Camera;
-use pam_render::compose::Composer;
-use pam_render::frame::{FrameSettings, PreparedScene, SceneGeometry};
+use pam_render::frame::{FrameSettings, PreparedScene};
 use pam_render::library::ModelLibrary;
 use pam_render::models::{RunModels, load_run_models};
-use pam_render::scene::SceneLayout;
-use scenes::glam::DVec3;
 use scenes::preset::Preset;
 use scenes::{AnnotatedFrame, AnnotatedObject, Catalogue};
 
+use self::composer::{ComposedScene, ComposerPool};
+use self::recent::Recent;
 use super::source::{FrameSource, InstanceInfo};
 use crate::error::{Result, TrainError};
-
-/// How an [`OnlineRenderSource`] makes its frames.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct OnlineOptions {
-    /// The render seed (pam-render's `--seed`): scenes and views derive from it.
-    pub seed: u64,
-    /// Frames of the virtual dataset (`len()`); scenes are `ceil(frames / views)`.
-    pub frames: usize,
-    /// Image size relative to the preset's (1.0: as the preset renders; 0.25: a quarter of
-    /// each side, for CPU runs): the preset's camera scaled, as its `render.image_size_px`.
-    pub scale: f64,
-    /// Composed scenes kept (each holds its surfaces' meshes and textures).
-    pub cached_scenes: usize,
-    /// Rendered frames kept.
-    pub cached_frames: usize,
-    /// Threads composing scenes (at least 1).
-    pub compose_threads: usize,
-}
-
-impl Default for OnlineOptions {
-    fn default() -> Self {
-        OnlineOptions {
-            seed: 0,
-            frames: 10_000,
-            scale: 1.0,
-            cached_scenes: 4,
-            cached_frames: 8,
-            compose_threads: 1,
-        }
-    }
-}
-
-/// What a source has made so far.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct OnlineStats {
-    pub scenes_composed: u64,
-    pub frames_rendered: u64,
-}
 
 /// A virtual dataset rendered on demand; see the module documentation.
 pub struct OnlineRenderSource {
@@ -96,21 +66,6 @@ pub struct OnlineRenderSource {
     frames: Recent<RenderedFrame>,
     composed: AtomicU64,
     rendered: AtomicU64,
-}
-
-/// A composed scene and what its views need besides it.
-struct ComposedScene {
-    layout: SceneLayout,
-    geometry: SceneGeometry,
-    /// The annotated objects, in layout order (the order of the rendered annotations).
-    targets: Vec<TargetSphere>,
-}
-
-/// A target and a sphere holding its mesh, for the out-of-view test of `instances`.
-struct TargetSphere {
-    obj_id: u32,
-    centre_mm: DVec3,
-    radius_mm: f64,
 }
 
 struct RenderedFrame {
@@ -346,233 +301,5 @@ impl FrameSource for OnlineRenderSource {
                 max_valid_depth_px: (!may_be_seen(camera, t.centre_mm, t.radius_mm)).then_some(0),
             })
             .collect())
-    }
-}
-
-/// Whether any point of the ball (world, mm) can project onto a pixel centre of the image:
-/// `false` when the ball lies wholly behind the camera or beyond one of the four planes
-/// through the camera centre and the image's outer pixel edges.
-pub fn may_be_seen(camera: &Camera, centre_mm: DVec3, radius_mm: f64) -> bool {
-    let c = camera.world_to_camera.transform_point(centre_mm);
-    let k = &camera.intrinsics;
-    let (w, h) = (f64::from(k.width), f64::from(k.height));
-    if c.z + radius_mm <= 0.0 {
-        return false;
-    }
-    // A point in front of the camera projects to u >= -0.5 iff fx x + (cx + 0.5) z >= 0, and
-    // so on for the other edges: the visible points lie on the inner side of every plane.
-    let planes = [
-        DVec3::new(k.fx, 0.0, k.cx + 0.5),
-        DVec3::new(-k.fx, 0.0, w - 0.5 - k.cx),
-        DVec3::new(0.0, k.fy, k.cy + 0.5),
-        DVec3::new(0.0, -k.fy, h - 0.5 - k.cy),
-    ];
-    planes.iter().all(|n| n.dot(c) >= -radius_mm * n.length())
-}
-
-/// Threads that compose scenes, each with its own `Composer`: the composer borrows the
-/// library, so it lives on a thread that owns a handle to it rather than in the source.
-///
-/// Their parallel parts (hulls, surface BVHs) run on a rayon pool of their own: on the global
-/// pool they could wait for workers that are themselves blocked waiting for this scene.
-struct ComposerPool {
-    requests: Option<Sender<ComposeJob>>,
-    threads: Vec<JoinHandle<()>>,
-}
-
-struct ComposeJob {
-    preset: Arc<Preset>,
-    seed: u64,
-    scene: u64,
-    reply: Sender<scenes::Result<ComposedScene>>,
-}
-
-impl ComposerPool {
-    /// Starts `n` threads; fails when the models have no convex hull to place them by.
-    fn start(library: Arc<ModelLibrary>, n: usize) -> Result<ComposerPool> {
-        let (tx, rx) = channel::<ComposeJob>();
-        let rx = Arc::new(Mutex::new(rx));
-        let (ready_tx, ready_rx) = channel::<scenes::Result<()>>();
-        let helpers = Arc::new(
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(n)
-                .thread_name(|i| format!("pam-compose-helper-{i}"))
-                .build()
-                .map_err(|e| TrainError::Invalid(format!("online source: composer pool: {e}")))?,
-        );
-        let mut threads = Vec::with_capacity(n);
-        for t in 0..n {
-            let (library, rx, ready) = (Arc::clone(&library), Arc::clone(&rx), ready_tx.clone());
-            let helpers = Arc::clone(&helpers);
-            let handle = std::thread::Builder::new()
-                .name(format!("pam-compose-{t}"))
-                .spawn(move || compose_loop(&library, &helpers, &rx, ready))
-                .map_err(|e| TrainError::Invalid(format!("online source: composer thread: {e}")))?;
-            threads.push(handle);
-        }
-        drop(ready_tx);
-        let pool = ComposerPool {
-            requests: Some(tx),
-            threads,
-        };
-        // One answer per thread (a thread that could not start has dropped its sender).
-        for _ in 0..n {
-            match ready_rx.recv() {
-                Ok(started) => started?,
-                Err(_) => {
-                    return Err(TrainError::Invalid(
-                        "online source: a composer thread stopped while starting".into(),
-                    ));
-                }
-            }
-        }
-        Ok(pool)
-    }
-
-    fn compose(&self, preset: Arc<Preset>, seed: u64, scene: u64) -> Result<ComposedScene> {
-        let stopped = || {
-            TrainError::Invalid(format!(
-                "online source: the composer threads stopped before composing scene {scene}"
-            ))
-        };
-        let (reply, answer) = channel();
-        let job = ComposeJob {
-            preset,
-            seed,
-            scene,
-            reply,
-        };
-        let requests = self.requests.as_ref().ok_or_else(stopped)?;
-        requests.send(job).map_err(|_| stopped())?;
-        Ok(answer.recv().map_err(|_| stopped())??)
-    }
-}
-
-fn compose_loop(
-    library: &ModelLibrary,
-    helpers: &rayon::ThreadPool,
-    jobs: &Mutex<Receiver<ComposeJob>>,
-    ready: Sender<scenes::Result<()>>,
-) {
-    let composer = match helpers.install(|| Composer::new(library)) {
-        Ok(c) => {
-            // Dropped once sent, so that a thread dying while starting ends the wait too.
-            let _ = ready.send(Ok(()));
-            drop(ready);
-            c
-        }
-        Err(e) => {
-            let _ = ready.send(Err(e));
-            return;
-        }
-    };
-    loop {
-        let job = match jobs.lock().unwrap_or_else(PoisonError::into_inner).recv() {
-            Ok(job) => job,
-            // The pool was dropped.
-            Err(_) => return,
-        };
-        let out = catch_unwind(AssertUnwindSafe(|| {
-            helpers.install(|| compose_one(&composer, &job))
-        }))
-        .unwrap_or_else(|panic| {
-            let what = panic
-                .downcast_ref::<&str>()
-                .map(|s| s.to_string())
-                .or_else(|| panic.downcast_ref::<String>().cloned())
-                .unwrap_or_else(|| "unknown panic".into());
-            Err(scenes::Error::Invalid(format!(
-                "composing scene {} panicked: {what}",
-                job.scene
-            )))
-        });
-        // The requester is gone when its thread panicked: nothing to deliver to.
-        let _ = job.reply.send(out);
-    }
-}
-
-fn compose_one(composer: &Composer, job: &ComposeJob) -> scenes::Result<ComposedScene> {
-    let layout = composer.compose(&job.preset, job.seed, job.scene)?;
-    let library = composer.library();
-    let hulls = composer.hulls();
-    let targets = layout
-        .objects
-        .iter()
-        .filter(|o| o.annotated)
-        .map(|o| TargetSphere {
-            obj_id: library.models[o.model].object.id,
-            centre_mm: o.pose.transform_point(hulls[o.model].centre_of_mass),
-            radius_mm: hulls[o.model].radius,
-        })
-        .collect();
-    let geometry = SceneGeometry::new(&layout);
-    Ok(ComposedScene {
-        layout,
-        geometry,
-        targets,
-    })
-}
-
-impl Drop for ComposerPool {
-    fn drop(&mut self) {
-        // Closing the channel ends every thread's loop.
-        self.requests = None;
-        for t in self.threads.drain(..) {
-            let _ = t.join();
-        }
-    }
-}
-
-/// A bounded cache of the most recently used values by index.
-///
-/// Values are made outside the lock, and a value that another thread is making meanwhile is
-/// made again rather than waited for: the loader's workers are rayon threads, and a worker
-/// asking for a frame may be running, on its stack, a piece of another worker's render
-/// (rayon steals work while a thread waits), so waiting for that render could wait for
-/// itself. Both copies are equal: every value is a pure function of its index.
-///
-/// A few entries only: a linear scan of a deque is the recency list.
-struct Recent<V> {
-    capacity: usize,
-    /// Most recently used first.
-    slots: Mutex<VecDeque<(u64, Arc<V>)>>,
-}
-
-impl<V> Recent<V> {
-    fn new(capacity: usize) -> Recent<V> {
-        Recent {
-            capacity,
-            slots: Mutex::new(VecDeque::new()),
-        }
-    }
-
-    fn lock(&self) -> MutexGuard<'_, VecDeque<(u64, Arc<V>)>> {
-        self.slots.lock().unwrap_or_else(PoisonError::into_inner)
-    }
-
-    /// The value of `key` if it is cached, made the most recently used.
-    fn get(&self, key: u64) -> Option<Arc<V>> {
-        let mut slots = self.lock();
-        let p = slots.iter().position(|(k, _)| *k == key)?;
-        let entry = slots.remove(p).expect("found above");
-        let v = Arc::clone(&entry.1);
-        slots.push_front(entry);
-        Some(v)
-    }
-
-    /// The value of `key`: cached, or made here and cached.
-    fn get_or_make(&self, key: u64, make: impl FnOnce() -> Result<V>) -> Result<Arc<V>> {
-        if let Some(v) = self.get(key) {
-            return Ok(v);
-        }
-        let v = Arc::new(make()?);
-        let mut slots = self.lock();
-        // Another thread may have cached its copy meanwhile: keep one.
-        if let Some(p) = slots.iter().position(|(k, _)| *k == key) {
-            slots.remove(p);
-        }
-        slots.push_front((key, Arc::clone(&v)));
-        slots.truncate(self.capacity);
-        Ok(v)
     }
 }

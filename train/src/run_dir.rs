@@ -85,6 +85,21 @@ impl RunDir {
         Ok((run, config))
     }
 
+    /// Opens the run in `root` to resume it with `asked`, which must be the config the run was
+    /// started with but for `epochs` ([`check_resume_config`]); a changed `epochs` is written
+    /// back to `config.json`.
+    pub fn resume_with<C: Serialize + DeserializeOwned>(root: &Path, asked: &C) -> Result<Self> {
+        let (run, saved): (RunDir, C) = Self::open(root)?;
+        let config_path = root.join(CONFIG_FILE);
+        check_resume_config(&saved, asked, &config_path)?;
+        let asked_json = serde_json::to_value(asked).expect("configs serialise");
+        if serde_json::to_value(&saved).expect("configs serialise") != asked_json {
+            let json = serde_json::to_vec_pretty(asked).expect("configs serialise");
+            scenes::io::write_atomic(&config_path, &json)?;
+        }
+        Ok(run)
+    }
+
     /// Removes what a killed process left half-written: hidden `.NAME.*.tmp` files and folders
     /// (checkpoints, weights folders, atomic writes) in the run folder and in `checkpoints/`.
     /// Only a resume calls it, and one run folder has one writing process at a time.

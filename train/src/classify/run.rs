@@ -1,6 +1,6 @@
-//! A classification training run from start to end: epochs over a seeded shuffle, the test
-//! split scored after each, a metrics line per epoch, a checkpoint per epoch, the best network
-//! (highest test overall accuracy) exported to `best/`, and `--resume`.
+//! A classification training run: the [`Task`] the learner runs, epochs over a seeded shuffle,
+//! the test split scored after each, the network with the highest test overall accuracy
+//! exported to `best/`, and `--resume`.
 //!
 //! ModelNet40 has no validation split, and PointNet's and DGCNN's scripts report the best
 //! test epoch; `best/` follows them, so its accuracy is an optimistic (test-selected) number,
@@ -10,10 +10,10 @@
 //! streams seeded by (seed, e, batch), so N epochs in one go and N - 1 then a resume give the
 //! same network, bit for bit.
 
-use std::path::{Path, PathBuf};
-use std::time::Instant;
+use std::path::Path;
 
 use burn::prelude::*;
+use indicatif::ProgressBar;
 use pam_infer::model::classify::ClassifierConfig;
 use serde::{Deserialize, Serialize};
 
@@ -25,21 +25,19 @@ use super::summary::{ClassifyEpochMetrics, ClassifyRunSummary};
 use super::trainer::{CLASSIFIER_FILE, ClassifyTrainer};
 use crate::data::seeds::derive_seed;
 use crate::error::{Result, TrainError};
-use crate::run_dir::{CONFIG_FILE, RunDir, STATE_FILE};
-use crate::scores::StepStats;
+use crate::learner::{EpochTiming, Task, check_recorded, fit, open_run};
+use crate::run_dir::CONFIG_FILE;
+use crate::scores::{Evaluation, StepStats};
 
-/// The run folder's `best/`.
-pub const BEST_DIR: &str = "best";
+pub use crate::learner::BEST_DIR;
 /// The card of an exported classifier (`best/classifier.json`).
 pub const CLASSIFIER_CARD_FILE: &str = "classifier.json";
 /// The card's `format`.
 pub const CLASSIFIER_EXPORT_FORMAT: &str = "pam-classifier/1";
 
-/// `state.json` of a checkpoint.
+/// What a checkpoint records besides the epoch and the tensors.
 #[derive(Debug, Clone, Serialize, Deserialize)]
-struct ClassifyRunState {
-    /// The last epoch done.
-    epoch: usize,
+struct ClassifyRecord {
     class_names: Vec<String>,
     best_epoch: Option<usize>,
     best_accuracy: Option<f64>,
@@ -73,7 +71,6 @@ pub fn run_classify_training(
     resume: bool,
     device: &Device,
 ) -> Result<ClassifyRunSummary> {
-    let config_path = out.join(CONFIG_FILE);
     if train.class_names() != test.class_names() {
         return Err(TrainError::Invalid(format!(
             "the training split's classes {:?} differ from the test split's {:?}",
@@ -91,83 +88,105 @@ pub fn run_classify_training(
     if test.is_empty() {
         return Err(TrainError::Invalid("the test split has no clouds".into()));
     }
-    config.validate(&config_path, train.class_count())?;
+    config.validate(&out.join(CONFIG_FILE), train.class_count())?;
     let class_names = train.class_names().to_vec();
 
-    let (run, resumed) = if resume {
-        let (run, saved): (RunDir, ClassifyTrainingConfig) = RunDir::open(out)?;
-        crate::run_dir::check_resume_config(&saved, config, &config_path)?;
-        if saved.epochs != config.epochs {
-            let json = serde_json::to_vec_pretty(config).expect("configs serialise");
-            scenes::io::write_atomic(&config_path, &json)?;
+    let (run, resumed) = open_run::<_, ClassifyRecord>(out, config, resume)?;
+    let (first, trainer, record) = match resumed {
+        Some((epoch, dir, record)) => {
+            check_recorded(&dir, "class_names", &record.class_names, &class_names)?;
+            (
+                epoch + 1,
+                ClassifyTrainer::load(config, &dir, device)?,
+                record,
+            )
         }
-        let resumed = match run.latest_checkpoint::<ClassifyRunState>()? {
-            Some((epoch, dir, state)) => {
-                if state.class_names != class_names {
-                    return Err(TrainError::Config {
-                        file: dir.join(STATE_FILE),
-                        field: "class_names".into(),
-                        message: format!(
-                            "the run trains classes {:?}; asked to resume it on {class_names:?}",
-                            state.class_names
-                        ),
-                    });
-                }
-                run.truncate_metrics_after(epoch)?;
-                Some((ClassifyTrainer::load(config, &dir, device)?, state))
-            }
-            None => None,
-        };
-        (run, resumed)
-    } else {
-        (RunDir::create(out, config)?, None)
-    };
-    let (mut trainer, mut state) = match resumed {
-        Some(r) => r,
         None => {
-            let state = ClassifyRunState {
-                epoch: 0,
+            let record = ClassifyRecord {
                 class_names: class_names.clone(),
                 best_epoch: None,
                 best_accuracy: None,
                 history: Vec::new(),
             };
             let init = derive_seed(config.seed, &[INIT_TAG]);
-            (ClassifyTrainer::new(config, init, device), state)
+            (1, ClassifyTrainer::new(config, init, device), record)
         }
     };
+    let mut task = ClassifyTask {
+        config,
+        train,
+        test,
+        trainer,
+        record,
+    };
+    let progress = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    fit(&mut task, &run, first, config.epochs, progress)?;
 
-    let show = std::io::IsTerminal::is_terminal(&std::io::stderr());
-    for epoch in state.epoch + 1..=config.epochs {
-        let started = Instant::now();
+    let record = task.record;
+    let summary = ClassifyRunSummary {
+        epochs: record.history,
+        best_epoch: record.best_epoch,
+        best_dir: record
+            .best_epoch
+            .map(|_| run.weights_dir(BEST_DIR))
+            .unwrap_or_default(),
+        class_names,
+    };
+    eprintln!("{summary}");
+    Ok(summary)
+}
+
+/// Classification as a learner task.
+struct ClassifyTask<'a> {
+    config: &'a ClassifyTrainingConfig,
+    train: &'a dyn ClassSamples,
+    test: &'a dyn ClassSamples,
+    trainer: ClassifyTrainer,
+    record: ClassifyRecord,
+}
+
+/// The test split's overall and class-mean accuracy, with the rest of its evaluation.
+struct Tested {
+    eval: Evaluation,
+    overall: f64,
+    class_mean: f64,
+}
+
+impl Task for ClassifyTask<'_> {
+    type State = ClassifyRecord;
+    type Trained = StepStats;
+    type Validated = Tested;
+    type Metrics = ClassifyEpochMetrics;
+
+    fn label(&self, epoch: usize) -> String {
+        format!("classify epoch {epoch}/{}", self.config.epochs)
+    }
+
+    fn epoch_len(&self, _epoch: usize) -> u64 {
+        (self.train.len() / self.config.batch_size) as u64
+    }
+
+    fn train_epoch(&mut self, epoch: usize, bar: &ProgressBar) -> Result<StepStats> {
+        let config = self.config;
+        let started = std::time::Instant::now();
         let lr = config.learning_rate(epoch);
-        let order = epoch_order(train.len(), config.seed, epoch);
-        let batches = train_batches(&order, config.batch_size);
-        let bar = crate::progress::bar(
-            batches.len() as u64,
-            show,
-            &format!("classify epoch {epoch}/{}", config.epochs),
-        );
+        let order = epoch_order(self.train.len(), config.seed, epoch);
         let mut stats = StepStats::default();
-        for (b, ids) in batches.enumerate() {
-            let batch = load_batch(
-                train,
-                ids,
-                config.points,
-                Some(AugmentAt {
-                    config: &config.augment,
-                    seed: config.seed,
-                    epoch,
-                    batch: b,
-                }),
-            )?;
+        for (b, ids) in train_batches(&order, config.batch_size).enumerate() {
+            let augment = AugmentAt {
+                config: &config.augment,
+                seed: config.seed,
+                epoch,
+                batch: b,
+            };
+            let batch = load_batch(self.train, ids, config.points, Some(augment))?;
             // Dropout draws from burn's generator: reseeded per batch, it draws the same
             // masks after a resume and whatever ran before.
-            trainer.device().seed(derive_seed(
+            self.trainer.device().seed(derive_seed(
                 config.seed,
                 &[DEVICE_TAG, epoch as u64, b as u64],
             ));
-            stats.add(trainer.step(&batch, lr));
+            stats.add(self.trainer.step(&batch, lr));
             bar.inc(1);
             let rate = stats.samples as f64 / started.elapsed().as_secs_f64();
             bar.set_message(format!(
@@ -176,88 +195,103 @@ pub fn run_classify_training(
                 stats.accuracy()
             ));
         }
-        let train_seconds = started.elapsed().as_secs_f64();
-        bar.set_message("testing");
-        let eval = trainer.evaluate(test)?;
-        bar.finish_and_clear();
+        Ok(stats)
+    }
 
-        let test_ce = eval.mean_ce();
-        // A diverged epoch is not checkpointed (NaN is not JSON); the previous checkpoint stays
-        // the one to resume from.
-        if !(stats.mean_loss().is_finite() && test_ce.is_finite()) {
-            return Err(TrainError::Invalid(format!(
-                "classification epoch {epoch}: the loss is not finite (training {}, test {test_ce}); \
-                 the run diverged, try a lower learning rate",
-                stats.mean_loss()
-            )));
-        }
+    fn validate(&mut self, _epoch: usize, _bar: &ProgressBar) -> Result<Tested> {
+        let eval = self.trainer.evaluate(self.test)?;
         let c = &eval.confusion;
-        let oa = c.overall_accuracy().expect("the test split has clouds");
-        let macc = c.class_mean_accuracy().expect("the test split has clouds");
-        let best = state.best_accuracy.is_none_or(|b| oa > b);
-        let metrics = ClassifyEpochMetrics {
+        let overall = c.overall_accuracy().expect("the test split has clouds");
+        let class_mean = c.class_mean_accuracy().expect("the test split has clouds");
+        Ok(Tested {
+            eval,
+            overall,
+            class_mean,
+        })
+    }
+
+    fn check(&self, epoch: usize, trained: &StepStats, tested: &Tested) -> Result<()> {
+        let (loss, test_ce) = (trained.mean_loss(), tested.eval.mean_ce());
+        if loss.is_finite() && test_ce.is_finite() {
+            return Ok(());
+        }
+        Err(TrainError::Invalid(format!(
+            "classification epoch {epoch}: the loss is not finite (training {loss}, test \
+             {test_ce}); the run diverged, try a lower learning rate"
+        )))
+    }
+
+    fn improved(&mut self, _epoch: usize, tested: &Tested) -> bool {
+        self.record.best_accuracy.is_none_or(|b| tested.overall > b)
+    }
+
+    fn metrics(
+        &self,
+        epoch: usize,
+        trained: &StepStats,
+        tested: &Tested,
+        best: bool,
+        timing: EpochTiming,
+    ) -> ClassifyEpochMetrics {
+        ClassifyEpochMetrics {
             epoch,
-            learning_rate: lr,
-            train_loss: stats.mean_loss(),
-            train_accuracy: stats.accuracy(),
-            test_ce,
-            test_overall_accuracy: oa,
-            test_class_mean_accuracy: macc,
-            clouds: stats.samples as usize,
-            seconds: started.elapsed().as_secs_f64(),
-            clouds_per_s: stats.samples as f64 / train_seconds,
+            learning_rate: self.config.learning_rate(epoch),
+            train_loss: trained.mean_loss(),
+            train_accuracy: trained.accuracy(),
+            test_ce: tested.eval.mean_ce(),
+            test_overall_accuracy: tested.overall,
+            test_class_mean_accuracy: tested.class_mean,
+            clouds: trained.samples as usize,
+            seconds: timing.seconds,
+            clouds_per_s: trained.samples as f64 / timing.train_seconds,
             best,
+        }
+    }
+
+    fn export(&self, dir: &Path, metrics: &ClassifyEpochMetrics) -> Result<()> {
+        let config = self.config;
+        let card = ClassifierCard {
+            format: CLASSIFIER_EXPORT_FORMAT.into(),
+            classifier: config.classifier.clone(),
+            class_names: self.record.class_names.clone(),
+            points: config.points,
+            epoch: metrics.epoch,
+            test_overall_accuracy: metrics.test_overall_accuracy,
+            test_class_mean_accuracy: metrics.test_class_mean_accuracy,
+            seed: config.seed,
+            written_by: format!("pam-train {}", env!("CARGO_PKG_VERSION")),
         };
+        std::fs::create_dir_all(dir).map_err(|e| TrainError::io(dir, e))?;
+        pam_infer::weights::native::save_module(
+            &self.trainer.model().valid(),
+            &dir.join(CLASSIFIER_FILE),
+        )?;
+        let json = serde_json::to_vec_pretty(&card).expect("cards serialise");
+        scenes::io::write_atomic(&dir.join(CLASSIFIER_CARD_FILE), &json)?;
+        Ok(())
+    }
+
+    fn record(&mut self, epoch: usize, metrics: &ClassifyEpochMetrics, best: bool) {
         tracing::info!(
             epoch,
             train_loss = metrics.train_loss,
-            test_oa = oa,
-            test_macc = macc,
+            test_oa = metrics.test_overall_accuracy,
+            test_macc = metrics.test_class_mean_accuracy,
             best,
             "classification epoch done"
         );
-        run.log_metrics(&metrics)?;
-        // The best network goes out before the checkpoint that records it, so a run killed in
-        // between redoes the epoch (identically) and exports again.
         if best {
-            let card = ClassifierCard {
-                format: CLASSIFIER_EXPORT_FORMAT.into(),
-                classifier: config.classifier.clone(),
-                class_names: class_names.clone(),
-                points: config.points,
-                epoch,
-                test_overall_accuracy: oa,
-                test_class_mean_accuracy: macc,
-                seed: config.seed,
-                written_by: format!("pam-train {}", env!("CARGO_PKG_VERSION")),
-            };
-            run.replace_weights(BEST_DIR, |dir| {
-                std::fs::create_dir_all(dir).map_err(|e| TrainError::io(dir, e))?;
-                pam_infer::weights::native::save_module(
-                    &trainer.model().valid(),
-                    &dir.join(CLASSIFIER_FILE),
-                )?;
-                let json = serde_json::to_vec_pretty(&card).expect("cards serialise");
-                scenes::io::write_atomic(&dir.join(CLASSIFIER_CARD_FILE), &json)?;
-                Ok(())
-            })?;
-            state.best_epoch = Some(epoch);
-            state.best_accuracy = Some(oa);
+            self.record.best_epoch = Some(epoch);
+            self.record.best_accuracy = Some(metrics.test_overall_accuracy);
         }
-        state.epoch = epoch;
-        state.history.push(metrics);
-        run.write_checkpoint(epoch, &state, |dir| trainer.save(dir))?;
+        self.record.history.push(metrics.clone());
     }
 
-    let summary = ClassifyRunSummary {
-        epochs: state.history,
-        best_epoch: state.best_epoch,
-        best_dir: state
-            .best_epoch
-            .map(|_| run.weights_dir(BEST_DIR))
-            .unwrap_or_else(PathBuf::new),
-        class_names,
-    };
-    eprintln!("{summary}");
-    Ok(summary)
+    fn state(&self) -> ClassifyRecord {
+        self.record.clone()
+    }
+
+    fn save(&self, dir: &Path) -> Result<()> {
+        self.trainer.save(dir)
+    }
 }

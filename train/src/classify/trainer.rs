@@ -7,14 +7,14 @@ use burn::optim::decay::WeightDecayConfig;
 use burn::optim::momentum::MomentumConfig;
 use burn::optim::{GradientsParams, ModuleOptimizer, SgdConfig};
 use burn::prelude::*;
-use burn::tensor::Bytes;
 use pam_infer::model::classify::Classifier;
 use pam_infer::weights::native::{load_module, save_module};
 
 use super::config::{ClassifyTrainingConfig, OptimizerConfig};
 use super::data::{ClassSamples, CloudBatch, load_batch};
 use super::loss::smoothed_cross_entropy;
-use crate::error::{Result, TrainError};
+use crate::error::Result;
+use crate::optim_state;
 use crate::param_ids::with_path_ids;
 use crate::scores::{Confusion, Evaluation, StepStats};
 
@@ -22,8 +22,7 @@ use crate::scores::{Confusion, Evaluation, StepStats};
 pub const CLASSIFIER_SALT: &str = "classifier";
 /// The network in a checkpoint or weights folder (safetensors, tensors named by path).
 pub const CLASSIFIER_FILE: &str = "classifier.safetensors";
-/// The optimiser's state in a checkpoint folder (burnpack).
-pub const OPTIMIZER_FILE: &str = "optimizer.bpk";
+pub use crate::optim_state::OPTIMIZER_FILE;
 
 /// The network being trained and its optimiser.
 pub struct ClassifyTrainer {
@@ -90,17 +89,11 @@ impl ClassifyTrainer {
         let model = with_path_ids(config.classifier.init(&device), CLASSIFIER_SALT);
         // Loaded tensors are plain values; `train()` makes them parameters again.
         let model = load_module(model, &dir.join(CLASSIFIER_FILE))?.train();
-        let path = dir.join(OPTIMIZER_FILE);
-        let bytes = scenes::io::read_bytes(&path)?;
-        let optim = optimizer(&config.optimizer)
-            .from_bytes(Bytes::from_bytes_vec(bytes))
-            .map_err(|e| {
-                TrainError::Scenes(scenes::Error::format(
-                    &path,
-                    "optimizer record",
-                    format!("{e}; expected the burnpack file a classification checkpoint writes"),
-                ))
-            })?;
+        let optim = optim_state::load(
+            optimizer(&config.optimizer),
+            dir,
+            "a classification checkpoint",
+        )?;
         Ok(ClassifyTrainer {
             config: config.clone(),
             model,
@@ -113,12 +106,7 @@ impl ClassifyTrainer {
     /// `dir`, each file atomically.
     pub fn save(&self, dir: &Path) -> Result<()> {
         save_module(&self.model.valid(), &dir.join(CLASSIFIER_FILE))?;
-        let path = dir.join(OPTIMIZER_FILE);
-        let bytes = self.optim.into_bytes().map_err(|e| {
-            TrainError::Invalid(format!("{}: cannot serialise: {e}", path.display()))
-        })?;
-        scenes::io::write_atomic(&path, &bytes)?;
-        Ok(())
+        optim_state::save(&self.optim, dir)
     }
 
     /// The network (training mode, on the autodiff device).

@@ -1,10 +1,11 @@
-//! A whole pose training run: epochs of training samples, validation, the schedule, metrics,
-//! checkpoints, the exported weights and the summary.
+//! A whole pose training run: the [`Task`] the learner runs, epochs of training samples in
+//! whichever phase the schedule is in (the estimator, then the refiner), validation, the
+//! schedule's decay and phase change, `best/` and `last/`, and the summary.
 
 use std::path::Path;
 use std::time::Instant;
 
-use crate::progress::bar;
+use indicatif::ProgressBar;
 use pam_infer::weights::Weights;
 use pam_infer::weights::card::{CardObject, ModelCard, Provenance};
 use serde::{Deserialize, Serialize};
@@ -13,17 +14,16 @@ use super::config::PoseTrainingConfig;
 use super::trainer::{PoseTrainer, SampleStats};
 use crate::data::{Loader, ObjectTable, PoseSample, SizeBatcher};
 use crate::error::Result;
+use crate::learner::{BEST_DIR, EpochTiming, Task, fit, resume_point};
 use crate::run_dir::RunDir;
-use crate::schedule::{Phase, Schedule};
+use crate::schedule::{Phase, Schedule, Transition};
 
-/// What a checkpoint records besides the tensors.
+/// What a checkpoint records besides the epoch and the tensors.
 #[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct CheckpointState {
-    /// The last completed epoch.
-    pub epoch: usize,
-    pub schedule: Schedule,
+struct PoseRecord {
+    schedule: Schedule,
     /// Training samples seen so far.
-    pub samples_seen: u64,
+    samples_seen: u64,
 }
 
 /// One epoch's line in `metrics.jsonl`.
@@ -159,13 +159,12 @@ pub fn run_pose_training(
         (RunDir::create(out, &config)?, config)
     };
     let mut trainer = PoseTrainer::on_devices(config.clone(), devices)?;
-    let mut start = 1;
+    let mut first = 1;
     let mut samples_seen = 0u64;
-    if resume && let Some((epoch, dir, state)) = run.latest_checkpoint::<CheckpointState>()? {
-        trainer.load(&dir, state.schedule)?;
-        run.truncate_metrics_after(epoch)?;
-        samples_seen = state.samples_seen;
-        start = epoch + 1;
+    if resume && let Some((epoch, dir, record)) = resume_point::<PoseRecord>(&run)? {
+        trainer.load(&dir, record.schedule)?;
+        samples_seen = record.samples_seen;
+        first = epoch + 1;
         tracing::info!("resuming {} after epoch {epoch}", out.display());
     }
     let diameters_m: Vec<f64> = data
@@ -178,18 +177,84 @@ pub fn run_pose_training(
                 .map_or(f64::NAN, |m| m.info.diameter_mm / 1000.0)
         })
         .collect();
+    let epochs = config.epochs;
+    let mut task = PoseTask {
+        config,
+        data,
+        trainer,
+        diameters_m,
+        samples_seen,
+        transition: Transition::default(),
+    };
+    let epochs = fit(&mut task, &run, first, epochs, progress)?;
+    let best = read_best(&run)?;
+    Ok(PoseRunSummary {
+        epochs,
+        best_distance_m: best.as_ref().map(|m| m.val_distance_m),
+        best_pass_rate: best.map(|m| m.val_pass_rate),
+        weights_dir: run.weights_dir(BEST_DIR),
+    })
+}
 
-    let mut epochs = Vec::new();
-    for epoch in start..=config.epochs {
+/// Pose training as a learner task.
+struct PoseTask<'a> {
+    config: PoseTrainingConfig,
+    data: &'a PoseRunData<'a>,
+    trainer: PoseTrainer,
+    /// Object diameters (metres) by class, for the pass rate.
+    diameters_m: Vec<f64>,
+    samples_seen: u64,
+    /// What the last validation changed in the schedule.
+    transition: Transition,
+}
+
+/// An epoch's training figures.
+struct PoseTrained {
+    /// The network the epoch trained (and validates with).
+    phase: Phase,
+    totals: EpochTotals,
+    skipped: usize,
+}
+
+/// Mean validation distance (metres), the fraction under 0.1 x diameter, and the count.
+struct PoseValidated {
+    distance_m: f64,
+    pass_rate: f64,
+    samples: usize,
+}
+
+impl PoseTask<'_> {
+    /// Training samples in `epoch` (every epoch has the same count).
+    fn samples_per_epoch(&self) -> usize {
+        let per_epoch = self.data.train.len() * self.config.repeat_epoch;
+        self.config
+            .max_samples_per_epoch
+            .map_or(per_epoch, |m| m.min(per_epoch))
+    }
+}
+
+impl Task for PoseTask<'_> {
+    type State = PoseRecord;
+    type Trained = PoseTrained;
+    type Validated = PoseValidated;
+    type Metrics = EpochMetrics;
+
+    fn label(&self, epoch: usize) -> String {
+        format!("epoch {epoch}")
+    }
+
+    fn epoch_len(&self, _epoch: usize) -> u64 {
+        self.samples_per_epoch() as u64
+    }
+
+    fn train_epoch(&mut self, epoch: usize, pb: &ProgressBar) -> Result<PoseTrained> {
         let t0 = Instant::now();
+        let n = self.samples_per_epoch();
+        let config = &self.config;
+        let trainer = &mut self.trainer;
         trainer.seed_epoch(epoch);
         // The phase this epoch trains and validates in; `observe` may move to the next.
         let phase = trainer.schedule().phase;
-        let per_epoch = data.train.len() * config.repeat_epoch;
-        let n = config
-            .max_samples_per_epoch
-            .map_or(per_epoch, |m| m.min(per_epoch));
-        let pb = bar(n as u64, progress, &format!("epoch {epoch}"));
         let mut totals = EpochTotals::default();
         let mut skipped = 0usize;
         let mut taken = 0usize;
@@ -199,7 +264,7 @@ pub fn run_pose_training(
         // An epoch is `repeat_epoch` passes, each its own seeded shuffle (LineMod: 20).
         'passes: for pass in 0..config.repeat_epoch {
             let pass_id = ((epoch - 1) * config.repeat_epoch + pass) as u64;
-            let mut items = data.train.epoch(pass_id);
+            let mut items = self.data.train.epoch(pass_id);
             for item in items.by_ref() {
                 if taken >= n {
                     break 'passes;
@@ -209,7 +274,7 @@ pub fn run_pose_training(
                 if let Some(batch) = batcher.push(loaded.sample) {
                     queue.push(batch);
                     if queue.len() == trainer.device_count() {
-                        train_queued(&mut trainer, &mut queue, &mut totals, &pb, t0);
+                        train_queued(trainer, &mut queue, &mut totals, pb, t0);
                     }
                 }
             }
@@ -217,78 +282,122 @@ pub fn run_pose_training(
         }
         // The partial batches of the epoch's last samples, so every epoch trains on all it took.
         queue.extend(batcher.drain());
-        train_queued(&mut trainer, &mut queue, &mut totals, &pb, t0);
-        let (loss_sum, dist_sum, done) = (totals.loss, totals.distance_m, totals.samples);
+        train_queued(trainer, &mut queue, &mut totals, pb, t0);
         trainer.step();
-        pb.finish_and_clear();
-        let train_seconds = t0.elapsed().as_secs_f64();
-        samples_seen += done as u64;
-
-        let (val_distance_m, val_pass_rate, val_samples) = validate(
-            &trainer,
-            data.val,
-            &diameters_m,
-            config.max_val_samples,
-            progress,
-        )?;
-        let transition = trainer.observe(val_distance_m, epoch);
-        let schedule = trainer.schedule().clone();
-        let metrics = EpochMetrics {
-            epoch,
+        self.samples_seen += totals.samples as u64;
+        Ok(PoseTrained {
             phase,
-            train_loss: loss_sum / done.max(1) as f64,
-            train_distance_m: dist_sum / done.max(1) as f64,
-            val_distance_m,
-            val_pass_rate,
-            val_samples,
+            totals,
+            skipped,
+        })
+    }
+
+    fn validate(&mut self, _epoch: usize, pb: &ProgressBar) -> Result<PoseValidated> {
+        let val = self.data.val;
+        let n = self
+            .config
+            .max_val_samples
+            .map_or(val.len(), |m| m.min(val.len()));
+        pb.set_length(n as u64);
+        pb.set_position(0);
+        let (mut sum, mut pass, mut count) = (0.0, 0usize, 0usize);
+        // Epoch 0 of the validation loader every time: the same samples after every epoch.
+        for item in val.epoch(0).take(n) {
+            pb.inc(1);
+            let sample = item?.sample;
+            let d = self.trainer.validate_sample(&sample);
+            sum += d;
+            count += 1;
+            if d < 0.1 * self.diameters_m[sample.class] {
+                pass += 1;
+            }
+        }
+        if count == 0 {
+            return Ok(PoseValidated {
+                distance_m: f64::NAN,
+                pass_rate: 0.0,
+                samples: 0,
+            });
+        }
+        Ok(PoseValidated {
+            distance_m: sum / count as f64,
+            pass_rate: pass as f64 / count as f64,
+            samples: count,
+        })
+    }
+
+    fn improved(&mut self, epoch: usize, val: &PoseValidated) -> bool {
+        self.transition = self.trainer.observe(val.distance_m, epoch);
+        self.transition.improved
+    }
+
+    fn metrics(
+        &self,
+        epoch: usize,
+        trained: &PoseTrained,
+        val: &PoseValidated,
+        best: bool,
+        timing: EpochTiming,
+    ) -> EpochMetrics {
+        let schedule = self.trainer.schedule();
+        let t = &trained.totals;
+        let done = t.samples;
+        EpochMetrics {
+            epoch,
+            phase: trained.phase,
+            train_loss: t.loss / done.max(1) as f64,
+            train_distance_m: t.distance_m / done.max(1) as f64,
+            val_distance_m: val.distance_m,
+            val_pass_rate: val.pass_rate,
+            val_samples: val.samples,
             learning_rate: schedule.learning_rate,
             w: schedule.w,
             samples: done,
-            skipped,
-            samples_per_second: done as f64 / train_seconds,
-            seconds: t0.elapsed().as_secs_f64(),
-            best: transition.improved,
-        };
-        if transition.decayed {
+            skipped: trained.skipped,
+            samples_per_second: done as f64 / timing.train_seconds,
+            seconds: timing.seconds,
+            best,
+        }
+    }
+
+    fn export(&self, dir: &Path, metrics: &EpochMetrics) -> Result<()> {
+        export(&self.trainer, self.data, metrics, dir)
+    }
+
+    fn exported_every_epoch(&self) -> &'static [&'static str] {
+        &["last"]
+    }
+
+    fn record(&mut self, epoch: usize, metrics: &EpochMetrics, _best: bool) {
+        let schedule = self.trainer.schedule();
+        if self.transition.decayed {
             tracing::info!(
                 "epoch {epoch}: lr and w decayed to {:.3e} and {:.4}",
                 schedule.learning_rate,
                 schedule.w
             );
         }
-        if transition.started_refining {
+        if self.transition.started_refining {
             tracing::info!("epoch {epoch}: the refiner starts training");
         }
         tracing::info!(
             "epoch {epoch}: train loss {:.4}, val distance {:.1} mm, {:.1}% under 0.1 d",
             metrics.train_loss,
-            val_distance_m * 1000.0,
-            val_pass_rate * 100.0
+            metrics.val_distance_m * 1000.0,
+            metrics.val_pass_rate * 100.0
         );
-        let write_weights = |dir: &Path| -> Result<()> {
-            export(&trainer, data, &metrics, dir)?;
-            Ok(())
-        };
-        if transition.improved {
-            run.replace_weights("best", write_weights)?;
-        }
-        run.replace_weights("last", write_weights)?;
-        run.log_metrics(&metrics)?;
-        let state = CheckpointState {
-            epoch,
-            schedule,
-            samples_seen,
-        };
-        run.write_checkpoint(epoch, &state, |dir| trainer.save(dir))?;
-        epochs.push(metrics);
     }
-    let best = read_best(&run)?;
-    Ok(PoseRunSummary {
-        epochs,
-        best_distance_m: best.as_ref().map(|m| m.val_distance_m),
-        best_pass_rate: best.map(|m| m.val_pass_rate),
-        weights_dir: run.weights_dir("best"),
-    })
+
+    fn state(&self) -> PoseRecord {
+        PoseRecord {
+            schedule: self.trainer.schedule().clone(),
+            samples_seen: self.samples_seen,
+        }
+    }
+
+    fn save(&self, dir: &Path) -> Result<()> {
+        self.trainer.save(dir)
+    }
 }
 
 /// The best epoch of the whole run (including epochs of earlier processes).
@@ -303,35 +412,6 @@ fn read_best(run: &RunDir) -> Result<Option<EpochMetrics>> {
         .rev()
         .filter_map(|l| serde_json::from_str::<EpochMetrics>(l).ok())
         .find(|m| m.best))
-}
-
-/// Mean validation distance (metres), the fraction under 0.1 x diameter, and the count.
-fn validate(
-    trainer: &PoseTrainer,
-    val: &Loader,
-    diameters_m: &[f64],
-    max: Option<usize>,
-    progress: bool,
-) -> Result<(f64, f64, usize)> {
-    let n = max.map_or(val.len(), |m| m.min(val.len()));
-    let pb = bar(n as u64, progress, "validation");
-    let (mut sum, mut pass, mut count) = (0.0, 0usize, 0usize);
-    // Epoch 0 of the validation loader every time: the same samples after every epoch.
-    for item in val.epoch(0).take(n) {
-        pb.inc(1);
-        let sample = item?.sample;
-        let d = trainer.validate_sample(&sample);
-        sum += d;
-        count += 1;
-        if d < 0.1 * diameters_m[sample.class] {
-            pass += 1;
-        }
-    }
-    pb.finish_and_clear();
-    if count == 0 {
-        return Ok((f64::NAN, 0.0, 0));
-    }
-    Ok((sum / count as f64, pass as f64 / count as f64, count))
 }
 
 /// Writes a pam-infer weights folder of the trainer's current networks.

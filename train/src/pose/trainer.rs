@@ -18,12 +18,12 @@ use super::steps::{LossSettings, estimator_unit, frozen_estimate, refiner_unit, 
 use crate::data::PoseSample;
 use crate::error::{Result, TrainError};
 use crate::loss::refiner_loss;
+use crate::optim_state;
 use crate::param_ids::with_path_ids;
 use crate::schedule::{Phase, Schedule, Transition};
 
 const ESTIMATOR_FILE: &str = "estimator.safetensors";
 const REFINER_FILE: &str = "refiner.safetensors";
-const OPTIMIZER_FILE: &str = "optimizer.bpk";
 
 /// The networks, the optimiser and the schedule of one run.
 pub struct PoseTrainer {
@@ -320,11 +320,7 @@ impl PoseTrainer {
     pub fn save(&self, dir: &Path) -> Result<()> {
         save_module(&self.estimator, &dir.join(ESTIMATOR_FILE))?;
         save_module(&self.refiner, &dir.join(REFINER_FILE))?;
-        let path = dir.join(OPTIMIZER_FILE);
-        self.optim
-            .save(&path)
-            .map_err(|e| TrainError::Invalid(format!("{}: {e:?}", path.display())))?;
-        Ok(())
+        optim_state::save(&self.optim, dir)
     }
 
     /// Restores what [`save`](Self::save) wrote, and the schedule state saved beside it.
@@ -332,10 +328,7 @@ impl PoseTrainer {
         self.step();
         self.estimator = load_module(self.estimator.clone(), &dir.join(ESTIMATOR_FILE))?.train();
         self.refiner = load_module(self.refiner.clone(), &dir.join(REFINER_FILE))?.train();
-        let path = dir.join(OPTIMIZER_FILE);
-        self.optim = adam(&self.config)
-            .load(&path)
-            .map_err(|e| TrainError::Invalid(format!("{}: {e:?}", path.display())))?;
+        self.optim = optim_state::load(adam(&self.config), dir, "a pose checkpoint")?;
         self.estimator_grads = GradientsAccumulator::new();
         self.refiner_grads = GradientsAccumulator::new();
         self.replicas.estimator_stepped();
@@ -435,6 +428,9 @@ mod tests {
         )
         .with_batch_size(3)
         .with_accumulation(4);
+        // The initialisation seeds and draws from the process's generator, which other tests
+        // share: without the lock it lands between another test's seed and its draws.
+        let _rng = pam_infer::device_rng::lock();
         let mut trainer = PoseTrainer::new(config, Device::flex().autodiff()).unwrap();
         assert_eq!(trainer.train_batch(&s).len(), 3);
         assert_eq!(trainer.pending, 3, "3 of 4: no step yet");

@@ -1,15 +1,14 @@
-//! A segmentation training run from start to end: epochs over a seeded shuffle, validation
-//! after each, metrics lines, a checkpoint per epoch, the best network (lowest validation
-//! cross-entropy, as DenseFusion keeps it) exported to `best/`, and `--resume`.
+//! A segmentation training run: the [`Task`] the learner runs, epochs over a seeded shuffle
+//! of frames, validation cross-entropy and IoU after each, the network with the lowest
+//! validation cross-entropy (as DenseFusion keeps it) exported to `best/`, and `--resume`.
 //!
 //! Resuming continues exactly: epoch `e` depends only on the checkpoint of epoch `e - 1` and
 //! on streams seeded by `(seed, e)` (the frame order, each sample's augmentation, burn's own
 //! generator), so N epochs in one go and N - 1 then a resume give the same network.
 
-use std::path::{Path, PathBuf};
-use std::time::Instant;
+use std::path::Path;
 
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::ProgressBar;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -25,17 +24,15 @@ use super::summary::{SegEpochMetrics, SegRunSummary};
 use super::trainer::{SegTrainer, evaluate};
 use super::weights_folder::{SEG_EXPORT_FORMAT, SegExport, write_export};
 use crate::error::{Result, TrainError};
-use crate::run_dir::{CONFIG_FILE, RunDir};
+use crate::learner::{EpochTiming, Task, check_recorded, fit, open_run};
+use crate::run_dir::CONFIG_FILE;
 use crate::scores::{Confusion, Evaluation, StepStats};
 
-/// The run folder's `best/`.
-pub const BEST_DIR: &str = "best";
+pub use crate::learner::BEST_DIR;
 
-/// `state.json` of a checkpoint.
+/// What a checkpoint records besides the epoch and the tensors.
 #[derive(Debug, Clone, Serialize, Deserialize)]
-struct SegRunState {
-    /// The last epoch done.
-    epoch: usize,
+struct SegRecord {
     /// The run's objects, class order.
     objects: Vec<u32>,
     best_epoch: Option<usize>,
@@ -72,59 +69,95 @@ pub fn run_seg_training_on(
     device: &Device,
 ) -> Result<SegRunSummary> {
     let classes = ClassMap::new(objects)?;
-    let config_path = out.join(CONFIG_FILE);
-    config.validate(&config_path, classes.len())?;
-    let (run, config, resumed) = if resume {
-        let (run, saved): (RunDir, SegTrainingConfig) = RunDir::open(out)?;
-        crate::run_dir::check_resume_config(&saved, config, &config_path)?;
-        if saved.epochs != config.epochs {
-            let json = serde_json::to_vec_pretty(config).expect("configs serialise");
-            scenes::io::write_atomic(&config_path, &json)?;
+    config.validate(&out.join(CONFIG_FILE), classes.len())?;
+    let (run, resumed) = open_run::<_, SegRecord>(out, config, resume)?;
+    let (first, trainer, record) = match resumed {
+        Some((epoch, dir, record)) => {
+            check_recorded(&dir, "objects", &record.objects, &objects.to_vec())?;
+            (epoch + 1, SegTrainer::load(config, &dir, device)?, record)
         }
-        let resumed = match run.latest_checkpoint::<SegRunState>()? {
-            Some((epoch, dir, state)) => {
-                if state.objects != objects {
-                    return Err(TrainError::Config {
-                        file: dir.join(crate::run_dir::STATE_FILE),
-                        field: "objects".into(),
-                        message: format!(
-                            "the run trains objects {:?}; asked to resume it for {objects:?}",
-                            state.objects
-                        ),
-                    });
-                }
-                run.truncate_metrics_after(epoch)?;
-                Some((SegTrainer::load(config, &dir, device)?, state))
-            }
-            None => None,
-        };
-        (run, config.clone(), resumed)
-    } else {
-        (RunDir::create(out, config)?, config.clone(), None)
-    };
-    let (mut trainer, mut state) = match resumed {
-        Some(r) => r,
         None => {
             let init = stream_seed(config.seed, Stream::Device, 0, 0);
-            let state = SegRunState {
-                epoch: 0,
+            let record = SegRecord {
                 objects: objects.to_vec(),
                 best_epoch: None,
                 best_val_ce: None,
                 history: Vec::new(),
             };
-            (SegTrainer::new(&config, init, device), state)
+            (1, SegTrainer::new(config, init, device), record)
         }
     };
+    let mut task = SegTask {
+        config,
+        train,
+        val,
+        val_ids: validation_subset(val.len(), config.val_samples, config.seed),
+        classes,
+        trainer,
+        record,
+    };
+    let progress = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    fit(&mut task, &run, first, config.epochs, progress)?;
 
-    let val_ids = validation_subset(val.len(), config.val_samples, config.seed);
-    for epoch in state.epoch + 1..=config.epochs {
-        let started = Instant::now();
-        trainer
+    let record = task.record;
+    let summary = SegRunSummary {
+        epochs: record.history,
+        best_epoch: record.best_epoch,
+        best_dir: record
+            .best_epoch
+            .map(|_| run.weights_dir(BEST_DIR))
+            .unwrap_or_default(),
+        objects: objects.to_vec(),
+    };
+    eprintln!("{summary}");
+    Ok(summary)
+}
+
+/// Segmentation as a learner task.
+struct SegTask<'a> {
+    config: &'a SegTrainingConfig,
+    train: &'a SegFrames,
+    val: &'a SegFrames,
+    /// The validation frames scored after every epoch.
+    val_ids: Vec<usize>,
+    classes: ClassMap,
+    trainer: SegTrainer,
+    record: SegRecord,
+}
+
+/// An epoch's training figures.
+struct SegTrained {
+    stats: StepStats,
+    images: usize,
+}
+
+impl Task for SegTask<'_> {
+    type State = SegRecord;
+    type Trained = SegTrained;
+    type Validated = Evaluation;
+    type Metrics = SegEpochMetrics;
+
+    fn label(&self, epoch: usize) -> String {
+        format!("seg epoch {epoch}/{}", self.config.epochs)
+    }
+
+    fn epoch_len(&self, epoch: usize) -> u64 {
+        let c = self.config;
+        epoch_order(self.train.len(), c.samples_per_epoch, c.seed, epoch).len() as u64
+    }
+
+    fn train_epoch(&mut self, epoch: usize, bar: &ProgressBar) -> Result<SegTrained> {
+        let config = self.config;
+        let started = std::time::Instant::now();
+        self.trainer
             .device()
             .seed(stream_seed(config.seed, Stream::Device, epoch as u64, 0));
-        let order = epoch_order(train.len(), config.samples_per_epoch, config.seed, epoch);
-        let bar = progress_bar(order.len(), epoch, config.epochs);
+        let order = epoch_order(
+            self.train.len(),
+            config.samples_per_epoch,
+            config.seed,
+            epoch,
+        );
         let mut stats = StepStats::default();
         for (b, chunk) in order.chunks(config.batch_size).enumerate() {
             let first = b * config.batch_size;
@@ -132,14 +165,15 @@ pub fn run_seg_training_on(
                 .par_iter()
                 .enumerate()
                 .map(|(j, &i)| {
-                    let mut sample = frame_sample(&train.frame(i)?, &classes, config.image_scale)?;
+                    let frame = self.train.frame(i)?;
+                    let mut sample = frame_sample(&frame, &self.classes, config.image_scale)?;
                     let pos = (first + j) as u64;
                     let mut rng = stream_rng(config.seed, Stream::Augment, epoch as u64, pos);
                     augment(&mut sample, &config.augment, &mut rng);
                     Ok(sample)
                 })
                 .collect::<Result<Vec<SegSample>>>()?;
-            stats.add(trainer.step(&samples));
+            stats.add(self.trainer.step(&samples));
             bar.inc(chunk.len() as u64);
             let rate = (first + chunk.len()) as f64 / started.elapsed().as_secs_f64();
             bar.set_message(format!(
@@ -148,81 +182,102 @@ pub fn run_seg_training_on(
                 stats.accuracy()
             ));
         }
-        let train_seconds = started.elapsed().as_secs_f64();
-        bar.set_message("validating");
-        let eval = validate(&trainer, val, &val_ids, &classes, &config)?;
-        bar.finish_and_clear();
+        Ok(SegTrained {
+            stats,
+            images: order.len(),
+        })
+    }
 
-        let val_ce = eval.mean_ce();
-        // A diverged epoch is not checkpointed (the state could not even be written as
-        // JSON); the previous checkpoint stays the one to resume from.
-        if !(stats.mean_loss().is_finite() && val_ce.is_finite()) {
-            return Err(TrainError::Invalid(format!(
-                "segmentation epoch {epoch}: the cross-entropy is not finite (training {}, \
-                 validation {val_ce}); the run diverged, try a lower learning_rate",
-                stats.mean_loss()
-            )));
+    fn validate(&mut self, _epoch: usize, _bar: &ProgressBar) -> Result<Evaluation> {
+        validate(
+            &self.trainer,
+            self.val,
+            &self.val_ids,
+            &self.classes,
+            self.config,
+        )
+    }
+
+    fn check(&self, epoch: usize, trained: &SegTrained, val: &Evaluation) -> Result<()> {
+        let (train_ce, val_ce) = (trained.stats.mean_loss(), val.mean_ce());
+        if train_ce.is_finite() && val_ce.is_finite() {
+            return Ok(());
         }
-        let best = state.best_val_ce.is_none_or(|b| val_ce < b);
-        let c = &eval.confusion;
-        let metrics = SegEpochMetrics {
+        Err(TrainError::Invalid(format!(
+            "segmentation epoch {epoch}: the cross-entropy is not finite (training {train_ce}, \
+             validation {val_ce}); the run diverged, try a lower learning_rate"
+        )))
+    }
+
+    fn improved(&mut self, _epoch: usize, val: &Evaluation) -> bool {
+        self.record.best_val_ce.is_none_or(|b| val.mean_ce() < b)
+    }
+
+    fn metrics(
+        &self,
+        epoch: usize,
+        trained: &SegTrained,
+        val: &Evaluation,
+        best: bool,
+        timing: EpochTiming,
+    ) -> SegEpochMetrics {
+        let c = &val.confusion;
+        SegEpochMetrics {
             epoch,
-            train_ce: stats.mean_loss(),
-            train_pixel_accuracy: stats.accuracy(),
-            val_ce,
+            train_ce: trained.stats.mean_loss(),
+            train_pixel_accuracy: trained.stats.accuracy(),
+            val_ce: val.mean_ce(),
             val_pixel_accuracy: c.overall_accuracy(),
             val_mean_iou: c.mean_iou(),
             val_mean_object_iou: c.mean_object_iou(),
             val_iou: c.per_class_iou(),
-            images: order.len(),
-            seconds: started.elapsed().as_secs_f64(),
-            images_per_s: order.len() as f64 / train_seconds,
-            learning_rate: config.learning_rate,
+            images: trained.images,
+            seconds: timing.seconds,
+            images_per_s: trained.images as f64 / timing.train_seconds,
+            learning_rate: self.config.learning_rate,
             best,
+        }
+    }
+
+    fn export(&self, dir: &Path, metrics: &SegEpochMetrics) -> Result<()> {
+        let config = self.config;
+        let export = SegExport {
+            format: SEG_EXPORT_FORMAT.into(),
+            segnet: config.segnet.clone(),
+            objects: self.record.objects.clone(),
+            epoch: metrics.epoch,
+            val_ce: metrics.val_ce,
+            val_mean_iou: metrics.val_mean_iou,
+            image_scale: config.image_scale,
+            seed: config.seed,
+            written_by: format!("pam-train {}", env!("CARGO_PKG_VERSION")),
         };
+        write_export(dir, self.trainer.model(), &export)
+    }
+
+    fn record(&mut self, epoch: usize, metrics: &SegEpochMetrics, best: bool) {
         tracing::info!(
             epoch,
             train_ce = metrics.train_ce,
-            val_ce,
+            val_ce = metrics.val_ce,
             val_mean_iou = ?metrics.val_mean_iou,
             best,
             "segmentation epoch done"
         );
-        run.log_metrics(&metrics)?;
-        // The best network goes out before the checkpoint that records it, so a run killed
-        // in between redoes the epoch (identically) and exports again.
         if best {
-            let export = SegExport {
-                format: SEG_EXPORT_FORMAT.into(),
-                segnet: config.segnet.clone(),
-                objects: objects.to_vec(),
-                epoch,
-                val_ce,
-                val_mean_iou: metrics.val_mean_iou,
-                image_scale: config.image_scale,
-                seed: config.seed,
-                written_by: format!("pam-train {}", env!("CARGO_PKG_VERSION")),
-            };
-            run.replace_weights(BEST_DIR, |dir| write_export(dir, trainer.model(), &export))?;
-            state.best_epoch = Some(epoch);
-            state.best_val_ce = Some(val_ce);
+            self.record.best_epoch = Some(epoch);
+            self.record.best_val_ce = Some(metrics.val_ce);
         }
-        state.epoch = epoch;
-        state.history.push(metrics);
-        run.write_checkpoint(epoch, &state, |dir| trainer.save(dir))?;
+        self.record.history.push(metrics.clone());
     }
 
-    let summary = SegRunSummary {
-        epochs: state.history,
-        best_epoch: state.best_epoch,
-        best_dir: state
-            .best_epoch
-            .map(|_| run.weights_dir(BEST_DIR))
-            .unwrap_or_else(PathBuf::new),
-        objects: objects.to_vec(),
-    };
-    eprintln!("{summary}");
-    Ok(summary)
+    fn state(&self) -> SegRecord {
+        self.record.clone()
+    }
+
+    fn save(&self, dir: &Path) -> Result<()> {
+        self.trainer.save(dir)
+    }
 }
 
 /// The validation scores of the trainer's network on the frames `ids` of `val`, read
@@ -250,17 +305,4 @@ fn validate(
         total.confusion.merge(&e.confusion);
     }
     Ok(total)
-}
-
-fn progress_bar(len: usize, epoch: usize, epochs: usize) -> ProgressBar {
-    let bar = ProgressBar::new(len as u64);
-    bar.set_style(
-        ProgressStyle::with_template(
-            "{prefix} [{bar:30}] {pos}/{len} {msg} [{elapsed_precise}<{eta_precise}]",
-        )
-        .expect("a valid template")
-        .progress_chars("=> "),
-    );
-    bar.set_prefix(format!("seg epoch {epoch}/{epochs}"));
-    bar
 }

@@ -5,21 +5,20 @@ use std::path::Path;
 
 use burn::optim::{GradientsParams, ModuleOptimizer};
 use burn::prelude::*;
-use burn::tensor::Bytes;
 use pam_infer::model::segnet::SegNet;
 use pam_infer::weights::native::{SEGMENTATION_FILE, load_module, save_module};
 
 use super::config::SegTrainingConfig;
 use super::data::{SegSample, to_batches};
 use super::loss::cross_entropy_sum;
-use crate::error::{Result, TrainError};
+use crate::error::Result;
+use crate::optim_state;
 use crate::param_ids::with_path_ids;
 use crate::scores::{Confusion, Evaluation, StepStats};
 
 /// The salt of the network's parameter ids (see [`with_path_ids`]).
 pub const SEGMENTATION_SALT: &str = "segmentation";
-/// The optimiser's state in a checkpoint folder (burnpack).
-pub const OPTIMIZER_FILE: &str = "optimizer.bpk";
+pub use crate::optim_state::OPTIMIZER_FILE;
 
 /// The network being trained and its Adam state.
 pub struct SegTrainer {
@@ -56,17 +55,7 @@ impl SegTrainer {
         // Loaded tensors are plain values; `train()` makes them parameters with gradients
         // again, as they were configured.
         let model = load_module(model, &dir.join(SEGMENTATION_FILE))?.train();
-        let path = dir.join(OPTIMIZER_FILE);
-        let bytes = scenes::io::read_bytes(&path)?;
-        let optim = adam(config)
-            .from_bytes(Bytes::from_bytes_vec(bytes))
-            .map_err(|e| {
-                TrainError::Scenes(scenes::Error::format(
-                    &path,
-                    "optimizer record",
-                    format!("{e}; expected the burnpack file a segmentation checkpoint writes"),
-                ))
-            })?;
+        let optim = optim_state::load(adam(config), dir, "a segmentation checkpoint")?;
         Ok(SegTrainer {
             config: config.clone(),
             model,
@@ -79,12 +68,7 @@ impl SegTrainer {
     /// into `dir`, each file atomically.
     pub fn save(&self, dir: &Path) -> Result<()> {
         save_module(&self.model.valid(), &dir.join(SEGMENTATION_FILE))?;
-        let path = dir.join(OPTIMIZER_FILE);
-        let bytes = self.optim.into_bytes().map_err(|e| {
-            TrainError::Invalid(format!("{}: cannot serialise: {e}", path.display()))
-        })?;
-        scenes::io::write_atomic(&path, &bytes)?;
-        Ok(())
+        optim_state::save(&self.optim, dir)
     }
 
     /// The network (training mode, on the autodiff device).

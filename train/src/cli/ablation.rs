@@ -24,17 +24,20 @@ pub fn run(args: AblationArgs) -> Result<()> {
     if args.table_ii_only {
         variants.truncate(4);
     }
-    let device = pam_infer::backend::device(args.pose.device.as_deref())?.autodiff();
+    let device = pam_infer::backend::device(args.pose.run.device.as_deref())?.autodiff();
     let progress = std::io::IsTerminal::is_terminal(&std::io::stderr());
     let results = run_ablation(
         &p.config,
         &variants,
         &p.data(),
-        &args.pose.out,
+        &args.pose.run.out,
         device,
         progress,
     )?;
     print!("{}", table(&results));
-    eprintln!("table in {}", args.pose.out.join("ablation.md").display());
+    eprintln!(
+        "table in {}",
+        args.pose.run.out.join("ablation.md").display()
+    );
     Ok(())
 }

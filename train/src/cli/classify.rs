@@ -1,6 +1,7 @@
 //! `pam-train classify` (train PointNet / DGCNN, with or without PAMs, on a point-cloud
 //! classification set) and `pam-train classify-bench` (their milliseconds per batch).
 
+use crate::cli::run_args::RunArgs;
 use std::path::PathBuf;
 
 use scenes::clouds::ClassCloudSet;
@@ -60,24 +61,12 @@ pub struct ClassifyArgs {
     /// A classification training config JSON instead of --model / --preset.
     #[arg(long, conflicts_with_all = ["model", "preset", "pam"])]
     pub config: Option<PathBuf>,
-    /// The run folder.
-    #[arg(long)]
-    pub out: PathBuf,
-    /// Continue the run in --out from its last checkpoint.
-    #[arg(long)]
-    pub resume: bool,
-    /// Override the config's epochs.
-    #[arg(long)]
-    pub epochs: Option<usize>,
     /// Override the config's batch size.
     #[arg(long)]
     pub batch: Option<usize>,
     /// Override the config's points per cloud.
     #[arg(long)]
     pub points: Option<usize>,
-    /// Override the config's seed.
-    #[arg(long)]
-    pub seed: Option<u64>,
     /// Use the files' coordinates as they are instead of moving each cloud to the unit sphere
     /// (sets written by `pam-render clouds --scale-mm`).
     #[arg(long)]
@@ -89,10 +78,8 @@ pub struct ClassifyArgs {
     /// Print the config that would run, as JSON, and stop.
     #[arg(long)]
     pub print_config: bool,
-    /// Backend: flex (default), ndarray, or wgpu / wgpu:N (N-th discrete GPU) / wgpu:cpu
-    /// (a CPU Vulkan driver), where compiled in.
-    #[arg(long)]
-    pub device: Option<String>,
+    #[command(flatten)]
+    pub run: RunArgs,
 }
 
 /// The training and test clouds of the arguments' data.
@@ -151,14 +138,14 @@ pub fn run(args: ClassifyArgs) -> Result<()> {
             args.pam,
             class_count(&args)?,
         )?,
-        (None, None) if args.resume => scenes::io::read_json(&args.out.join(CONFIG_FILE))?,
+        (None, None) if args.run.resume => scenes::io::read_json(&args.run.out.join(CONFIG_FILE))?,
         (None, None) => {
             return Err(TrainError::Invalid(
                 "pass --model pointnet|dgcnn (or --config FILE, or --resume a run)".into(),
             ));
         }
     };
-    if let Some(e) = args.epochs {
+    if let Some(e) = args.run.epochs {
         config.epochs = e;
     }
     if let Some(b) = args.batch {
@@ -167,7 +154,7 @@ pub fn run(args: ClassifyArgs) -> Result<()> {
     if let Some(p) = args.points {
         config.points = p;
     }
-    if let Some(s) = args.seed {
+    if let Some(s) = args.run.seed {
         config.seed = s;
     }
     if args.keep_scale {
@@ -191,8 +178,15 @@ pub fn run(args: ClassifyArgs) -> Result<()> {
         train.class_count(),
         config.points
     );
-    let device = pam_infer::backend::device(args.device.as_deref())?.autodiff();
-    run_classify_training(&config, &train, &test, &args.out, args.resume, &device)?;
+    let device = pam_infer::backend::device(args.run.device.as_deref())?.autodiff();
+    run_classify_training(
+        &config,
+        &train,
+        &test,
+        &args.run.out,
+        args.run.resume,
+        &device,
+    )?;
     Ok(())
 }
 

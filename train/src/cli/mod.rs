@@ -8,4 +8,5 @@ pub mod pose;
 pub mod pose_seeds;
 pub mod presets;
 pub mod quickstart;
+pub mod run_args;
 pub mod seg;

@@ -58,8 +58,8 @@ fn threads_per_run(runs: usize, rayon_num_threads: Option<&str>) -> usize {
 /// Whether `seed` continues a run in its folder; an error when the folder holds one and
 /// `--resume` was not given.
 fn continues(args: &PoseArgs, seed: u64) -> Result<bool> {
-    let config = seed_dir(&args.out, seed).join(CONFIG_FILE);
-    if config.exists() && !args.resume {
+    let config = seed_dir(&args.run.out, seed).join(CONFIG_FILE);
+    if config.exists() && !args.run.resume {
         return Err(TrainError::Config {
             file: config,
             field: "run folder".into(),
@@ -79,7 +79,7 @@ fn spawn(
     resume: bool,
     threads: usize,
 ) -> Result<Child> {
-    let dir = seed_dir(&args.out, seed);
+    let dir = seed_dir(&args.run.out, seed);
     fs::create_dir_all(&dir).map_err(|e| TrainError::io(&dir, e))?;
     let log_path = dir.join(LOG_FILE);
     let log = fs::OpenOptions::new()
@@ -138,7 +138,7 @@ pub fn run(args: &PoseArgs) -> Result<()> {
     eprintln!(
         "training seeds {seeds:?} side by side, {threads} thread(s) each, into {}/seed-*/ \
          (logs: train.log there)",
-        args.out.display()
+        args.run.out.display()
     );
     // Every folder is checked before any process starts, so a refusal leaves nothing running.
     let resume = seeds
@@ -180,7 +180,9 @@ pub fn run(args: &PoseArgs) -> Result<()> {
     while !children.is_empty() {
         std::thread::sleep(Duration::from_millis(if show { 500 } else { 5000 }));
         for (i, &seed) in seeds.iter().enumerate() {
-            let result = seed_result(&seed_dir(&args.out, seed), seed).ok().flatten();
+            let result = seed_result(&seed_dir(&args.run.out, seed), seed)
+                .ok()
+                .flatten();
             let epochs = result.as_ref().map_or(0, |r| r.epochs);
             let line = progress_line(seed, &result);
             if epochs > logged[i] {
@@ -194,12 +196,12 @@ pub fn run(args: &PoseArgs) -> Result<()> {
         for (seed, mut child) in children {
             match child
                 .try_wait()
-                .map_err(|e| TrainError::io(&seed_dir(&args.out, seed), e))?
+                .map_err(|e| TrainError::io(&seed_dir(&args.run.out, seed), e))?
             {
                 None => running.push((seed, child)),
                 Some(status) if status.success() => {}
                 Some(status) => {
-                    let log = seed_dir(&args.out, seed).join(LOG_FILE);
+                    let log = seed_dir(&args.run.out, seed).join(LOG_FILE);
                     let last = fs::read_to_string(&log).unwrap_or_default();
                     let last = last.lines().rev().find(|l| !l.trim().is_empty());
                     failed.push(format!(
@@ -227,17 +229,17 @@ pub fn run(args: &PoseArgs) -> Result<()> {
     let mut results = Vec::new();
     for &seed in &seeds {
         results.push(
-            seed_result(&seed_dir(&args.out, seed), seed)?.ok_or_else(|| {
+            seed_result(&seed_dir(&args.run.out, seed), seed)?.ok_or_else(|| {
                 TrainError::Invalid(format!("seed {seed}: finished without a validated epoch"))
             })?,
         );
     }
-    let summary = install_choice(&args.out, results)?;
+    let summary = install_choice(&args.run.out, results)?;
     eprint!("{}", summary.table());
     eprintln!(
         "seed {} validates best; its weights are in {}",
         summary.chosen_seed,
-        args.out.join("best").display()
+        args.run.out.join("best").display()
     );
     Ok(())
 }

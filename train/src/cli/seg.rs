@@ -1,6 +1,7 @@
 //! `pam-train seg`: trains the segmentation decoder on a BOP split's visible masks, and can add
 //! the best network to a pose run's weights folder.
 
+use crate::cli::run_args::RunArgs;
 use std::path::PathBuf;
 
 use pam_train::Result;
@@ -16,9 +17,6 @@ pub struct SegArgs {
     /// The validation split (BOP): cross-entropy and per-class IoU after every epoch.
     #[arg(long)]
     pub val: PathBuf,
-    /// The run folder.
-    #[arg(long)]
-    pub out: PathBuf,
     /// The models folder (for the object list). Default: the models/ folder beside the split.
     #[arg(long)]
     pub models: Option<PathBuf>,
@@ -32,22 +30,11 @@ pub struct SegArgs {
     /// A segmentation training config JSON instead of the preset.
     #[arg(long)]
     pub config: Option<PathBuf>,
-    /// Override the config's epochs.
-    #[arg(long)]
-    pub epochs: Option<usize>,
-    /// Override the config's seed.
-    #[arg(long)]
-    pub seed: Option<u64>,
-    /// Continue the run in --out from its last checkpoint.
-    #[arg(long)]
-    pub resume: bool,
     /// Add the best network to this pam-infer weights folder (its card gets the decoder).
     #[arg(long)]
     pub into: Option<PathBuf>,
-    /// Backend: flex (default), ndarray, or wgpu / wgpu:N (N-th discrete GPU) / wgpu:cpu
-    /// (a CPU Vulkan driver), where compiled in.
-    #[arg(long)]
-    pub device: Option<String>,
+    #[command(flatten)]
+    pub run: RunArgs,
 }
 
 pub fn run(args: SegArgs) -> Result<()> {
@@ -61,20 +48,20 @@ pub fn run(args: SegArgs) -> Result<()> {
         Some(path) => scenes::io::read_json(path)?,
         None => SegTrainingConfig::preset(&args.preset, objects.len())?,
     };
-    if let Some(e) = args.epochs {
+    if let Some(e) = args.run.epochs {
         config.epochs = e;
     }
-    if let Some(s) = args.seed {
+    if let Some(s) = args.run.seed {
         config.seed = s;
     }
-    let device = pam_infer::backend::device(args.device.as_deref())?.autodiff();
+    let device = pam_infer::backend::device(args.run.device.as_deref())?.autodiff();
     let summary = run_seg_training(
         &config,
         &args.data,
         &args.val,
         &objects,
-        &args.out,
-        args.resume,
+        &args.run.out,
+        args.run.resume,
         &device,
     )?;
     if let Some(weights) = &args.into {

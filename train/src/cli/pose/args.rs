@@ -1,6 +1,7 @@
 //! The command line of `pam-train pose`: [`PoseArgs`], the [`DataFormat`] of a data path, and
 //! the checks on the arguments themselves.
 
+use crate::cli::run_args::RunArgs;
 use std::path::{Path, PathBuf};
 
 use pam_infer::model::PamPaths;
@@ -76,9 +77,6 @@ pub struct PoseArgs {
     /// online: the render seed. Default: the training config's seed.
     #[arg(long)]
     pub render_seed: Option<u64>,
-    /// The run folder (config.json, metrics.jsonl, checkpoints/, best/, last/).
-    #[arg(long)]
-    pub out: PathBuf,
     /// The models folder (models_info.json + obj_XXXXXX.ply, mm, or YCB <name>/textured.obj
     /// folders). Default: bop, the models/ folder beside the training split (pam-render
     /// writes one); ycbv, the root's models/. Required for linemod (the BOP lm models); for
@@ -94,18 +92,12 @@ pub struct PoseArgs {
     /// A training config JSON (see `pam-train presets`) instead of the preset.
     #[arg(long)]
     pub config: Option<PathBuf>,
-    /// Override the config's epochs.
-    #[arg(long)]
-    pub epochs: Option<usize>,
     /// Override the config's cap on training samples per epoch.
     #[arg(long)]
     pub max_samples: Option<usize>,
     /// Override the config's cap on validation samples.
     #[arg(long)]
     pub max_val: Option<usize>,
-    /// Override the config's seed.
-    #[arg(long)]
-    pub seed: Option<u64>,
     /// Train once per seed, side by side (one process each, the threads shared out), into
     /// OUT/seed-S/, then copy the best/ weights of the seed that validates best to OUT/best/.
     #[arg(long, value_delimiter = ',', conflicts_with = "seed")]
@@ -122,13 +114,6 @@ pub struct PoseArgs {
     /// PAM paths: both, channel_only, geometric_only or none.
     #[arg(long, value_parser = parse_paths)]
     pub paths: Option<PamPaths>,
-    /// Continue the run in --out from its last checkpoint (its own config is used).
-    #[arg(long)]
-    pub resume: bool,
-    /// Backend: flex (default), ndarray, or wgpu / wgpu:N (N-th discrete GPU) / wgpu:cpu
-    /// (a CPU Vulkan driver), where compiled in.
-    #[arg(long)]
-    pub device: Option<String>,
     /// Data-parallel training on several devices, comma-separated (wgpu:0,wgpu:1): each takes
     /// its own batch of a step, the gradients are summed on the first, which steps the
     /// optimiser. The result is one device's for the same samples up to float rounding.
@@ -137,6 +122,8 @@ pub struct PoseArgs {
     /// Threads that prepare samples (0: on the training thread).
     #[arg(long, default_value_t = 1)]
     pub workers: usize,
+    #[command(flatten)]
+    pub run: RunArgs,
 }
 
 fn parse_paths(s: &str) -> std::result::Result<PamPaths, String> {

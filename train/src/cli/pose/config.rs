@@ -18,7 +18,7 @@ pub(super) fn config_for(args: &PoseArgs, num_objects: usize) -> Result<PoseTrai
             ))
         })?,
     };
-    if let Some(e) = args.epochs {
+    if let Some(e) = args.run.epochs {
         config.epochs = e;
     }
     if args.max_samples.is_some() {
@@ -27,7 +27,7 @@ pub(super) fn config_for(args: &PoseArgs, num_objects: usize) -> Result<PoseTrai
     if args.max_val.is_some() {
         config.max_val_samples = args.max_val;
     }
-    if let Some(s) = args.seed {
+    if let Some(s) = args.run.seed {
         config.seed = s;
     }
     if let Some(b) = args.batch_size {

@@ -28,7 +28,7 @@ pub fn run(args: PoseArgs) -> Result<()> {
     // Bad device names fail before the data is indexed.
     let devices: Vec<_> = match &args.devices {
         Some(list) => pam_infer::backend::devices(list)?,
-        None => vec![pam_infer::backend::device(args.device.as_deref())?],
+        None => vec![pam_infer::backend::device(args.run.device.as_deref())?],
     }
     .into_iter()
     .map(|d| d.autodiff())
@@ -40,14 +40,14 @@ pub fn run(args: PoseArgs) -> Result<()> {
         p.train.len(),
         p.val.len(),
         p.config.preset,
-        args.out.display()
+        args.run.out.display()
     );
     let progress = std::io::IsTerminal::is_terminal(&std::io::stderr());
     let summary = run_pose_training(
         p.config.clone(),
         &p.data(),
-        &args.out,
-        args.resume,
+        &args.run.out,
+        args.run.resume,
         devices,
         progress,
     )?;

@@ -44,10 +44,12 @@ pub fn prepare(args: &PoseArgs) -> Result<Prepared> {
     } else {
         args.objects.clone()
     };
-    let config = if args.resume {
-        let (_, mut saved): (_, PoseTrainingConfig) =
-            pam_train::run_dir::RunDir::open_upgraded(&args.out, PoseTrainingConfig::upgrade_json)?;
-        if let Some(e) = args.epochs {
+    let config = if args.run.resume {
+        let (_, mut saved): (_, PoseTrainingConfig) = pam_train::run_dir::RunDir::open_upgraded(
+            &args.run.out,
+            PoseTrainingConfig::upgrade_json,
+        )?;
+        if let Some(e) = args.run.epochs {
             saved.epochs = e;
         }
         saved

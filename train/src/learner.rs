@@ -182,6 +182,21 @@ pub fn fit<T: Task>(
     Ok(lines)
 }
 
+/// Epochs a run's summary table shows besides the improving ones (a 600-epoch run would not
+/// fit a terminal).
+pub const LAST_ROWS: usize = 10;
+
+/// The rows of a run's summary table: every epoch that was the best so far when it ended, and
+/// the last [`LAST_ROWS`].
+pub fn table_rows<M>(epochs: &[M], best: impl Fn(&M) -> bool) -> impl Iterator<Item = &M> {
+    let n = epochs.len();
+    epochs
+        .iter()
+        .enumerate()
+        .filter(move |(i, m)| best(m) || i + LAST_ROWS >= n)
+        .map(|(_, m)| m)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -311,6 +326,18 @@ mod tests {
         for file in ["metrics.jsonl", "best/value", "last/value"] {
             assert_eq!(read(whole.join(file)), read(split.join(file)), "{file}");
         }
+    }
+
+    #[test]
+    fn a_table_shows_the_improving_epochs_and_the_last_ten() {
+        // (epoch, best): epochs 1 and 3 improved, 25 epochs in all.
+        let epochs: Vec<(usize, bool)> = (1..=25).map(|e| (e, e == 1 || e == 3)).collect();
+        let shown: Vec<usize> = table_rows(&epochs, |m| m.1).map(|m| m.0).collect();
+        let mut expected = vec![1, 3];
+        expected.extend(16..=25);
+        assert_eq!(shown, expected);
+        let short: Vec<usize> = table_rows(&epochs[..4], |m| m.1).map(|m| m.0).collect();
+        assert_eq!(short, [1, 2, 3, 4]);
     }
 
     #[test]

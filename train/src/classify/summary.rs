@@ -28,9 +28,6 @@ pub struct ClassifyEpochMetrics {
     pub best: bool,
 }
 
-/// Epochs shown in the table besides the improving ones (a 250-epoch run would not fit).
-const LAST_ROWS: usize = 10;
-
 /// The outcome of [`super::run_classify_training`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct ClassifyRunSummary {
@@ -65,11 +62,7 @@ impl fmt::Display for ClassifyRunSummary {
             "{:>6} {:>9} {:>10} {:>9} {:>8} {:>8} {:>9}",
             "epoch", "lr", "train loss", "train acc", "test OA", "test mA", "clouds/s"
         )?;
-        let n = self.epochs.len();
-        for (i, m) in self.epochs.iter().enumerate() {
-            if !(m.best || i + LAST_ROWS >= n) {
-                continue;
-            }
+        for m in crate::learner::table_rows(&self.epochs, |m| m.best) {
             writeln!(
                 f,
                 "{:>6} {:>9.2e} {:>10.4} {:>9.3} {:>8.3} {:>8.3} {:>9.1}{}",

@@ -32,9 +32,6 @@ pub struct SegEpochMetrics {
     pub best: bool,
 }
 
-/// Epochs shown in the table besides the best ones (a 600-epoch run would not fit).
-const LAST_ROWS: usize = 10;
-
 /// The outcome of [`super::run_seg_training`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct SegRunSummary {
@@ -69,11 +66,7 @@ impl fmt::Display for SegRunSummary {
             "{:>6} {:>9} {:>9} {:>9} {:>8} {:>6} {:>8} {:>7}",
             "epoch", "train CE", "train acc", "val CE", "val acc", "mIoU", "obj mIoU", "img/s"
         )?;
-        let n = self.epochs.len();
-        for (i, m) in self.epochs.iter().enumerate() {
-            if !(m.best || i + LAST_ROWS >= n) {
-                continue;
-            }
+        for m in crate::learner::table_rows(&self.epochs, |m| m.best) {
             writeln!(
                 f,
                 "{:>6} {:>9.4} {:>9.3} {:>9.4} {:>8} {:>6} {:>8} {:>7.2}{}",

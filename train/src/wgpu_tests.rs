@@ -223,6 +223,10 @@ fn seg_sample(shift: u32) -> SegSample {
 
 #[test]
 fn a_segnet_step_on_wgpu_matches_flex() {
+    // The initialisations and the dropout masks draw from the process's generators, which the
+    // other tests seed: without the lock these draws land between another test's seed and its
+    // own draws.
+    let _rng = pam_infer::device_rng::lock();
     let gpu = wgpu_device();
     let config = SegTrainingConfig::quick(2);
     let flex_trainer = SegTrainer::new(&config, 5, &Device::flex());

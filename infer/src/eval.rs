@@ -72,6 +72,15 @@ pub struct InstanceResult {
     pub adi_mm: Option<f64>,
     /// Whether it passes the LineMod test (ADD, or ADD-S if symmetric, < 0.1 x diameter).
     pub lm_pass: bool,
+    /// The rotation between the estimate and the ground truth, degrees, symmetries not
+    /// taken into account (bop_toolkit's `re`); `None` when missing.
+    pub rot_err_deg: Option<f64>,
+    /// The distance between the estimated and the true translation, mm (bop_toolkit's `te`);
+    /// `None` when missing.
+    pub trans_err_mm: Option<f64>,
+    /// The paired estimate's pose (for drawing it); not serialised.
+    #[serde(skip)]
+    pub estimate: Option<Pose>,
 }
 
 /// One object's figures.
@@ -293,8 +302,8 @@ fn pair_group(
     diameter_mm: f64,
     symmetric: bool,
 ) -> Vec<InstanceResult> {
-    // (add, adi, score) per instance, once paired.
-    let mut paired: Vec<Option<(f64, f64, f64)>> = vec![None; g.gts.len()];
+    // (add, adi, score, pose) per instance, once paired.
+    let mut paired: Vec<Option<(f64, f64, f64, Pose)>> = vec![None; g.gts.len()];
     for est in &g.estimates {
         let open: Vec<usize> = (0..g.gts.len()).filter(|&i| paired[i].is_none()).collect();
         if open.is_empty() {
@@ -313,13 +322,14 @@ fn pair_group(
                 .min_by(|a, b| lm(&a.1).total_cmp(&lm(&b.1)))
                 .expect("open is not empty")
         };
-        paired[best] = Some((add, adi, est.score));
+        paired[best] = Some((add, adi, est.score, est.pose));
     }
     g.gts
         .iter()
         .zip(paired)
-        .map(|(&(gt_id, _), p)| {
+        .map(|(&(gt_id, gt), p)| {
             let (add_mm, adi_mm) = (p.map(|p| p.0), p.map(|p| p.1));
+            let errors = p.map(|p| p.3.distance_to(&gt));
             InstanceResult {
                 scene_id: g.scene_id,
                 im_id: g.im_id,
@@ -329,6 +339,9 @@ fn pair_group(
                 add_mm,
                 adi_mm,
                 lm_pass: linemod_passes(if symmetric { adi_mm } else { add_mm }, diameter_mm),
+                rot_err_deg: errors.map(|e| e.0.to_degrees()),
+                trans_err_mm: errors.map(|e| e.1),
+                estimate: p.map(|p| p.3),
             }
         })
         .collect()

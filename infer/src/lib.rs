@@ -24,6 +24,7 @@ pub mod bench;
 pub mod device_rng;
 pub mod error;
 pub mod eval;
+pub mod eval_report;
 pub mod kernels;
 pub mod metrics;
 pub mod model;

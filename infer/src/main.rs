@@ -55,6 +55,10 @@ enum Command {
     Eval(cli::eval::EvalArgs),
     /// Draw the poses of a BOP results CSV (model points and 3D boxes) over the RGB images.
     Overlay(cli::overlay::OverlayArgs),
+    /// Write an evaluation as an HTML page: the figures, accuracy-threshold curves per
+    /// object, rotation and translation error histograms and the worst estimates.
+    #[command(after_help = cli::report::EXAMPLES)]
+    Report(cli::report::ReportArgs),
 }
 
 fn main() -> ExitCode {
@@ -68,6 +72,7 @@ fn main() -> ExitCode {
         Command::Devices(args) => cli::devices::run(args),
         Command::Eval(args) => cli::eval::run(args),
         Command::Overlay(args) => cli::overlay::run(args),
+        Command::Report(args) => cli::report::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

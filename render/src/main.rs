@@ -36,7 +36,10 @@ Examples:
   pam-render bench --preset ycbv_pbr --integrator path --spp 16 --max-depth 4
 
   # a point-cloud classification set of rendered single-object views (see clouds --help)
-  pam-render clouds --out datasets/clouds";
+  pam-render clouds --out datasets/clouds
+
+  # look at a dataset in a browser: distributions and frames (see report --help)
+  pam-render report datasets/demo --out datasets/demo-report";
 
 const CLOUDS_EXAMPLES: &str = "\
 Examples:
@@ -88,6 +91,32 @@ enum Command {
     /// pam's own path-traced render of it, to check the path tracer against Mitsuba.
     #[command(after_help = EXPORT_EXAMPLES)]
     ExportMitsuba(ExportArgs),
+    /// Write an HTML report of a BOP dataset: distributions (visible fraction, instances per
+    /// frame, camera distance and elevation, instances per object) and a grid of frames with
+    /// RGB and ground-truth axes, depth and masks, filterable by object.
+    #[command(after_help = REPORT_EXAMPLES)]
+    Report(ReportArgs),
+}
+
+const REPORT_EXAMPLES: &str = "Examples:
+  # the quickstart's training set; open report/dataset/index.html in a browser
+  pam-render report quickstart/data/train --out report/dataset
+  # one split of a dataset with several, 96 frames in the grid
+  pam-render report datasets/demo --split train_pbr --out /tmp/demo-report --max-frames 96";
+
+#[derive(Args, Debug)]
+struct ReportArgs {
+    /// A BOP split folder (scene folders 000000, ...) or a dataset root holding splits.
+    dataset: PathBuf,
+    /// The split of a dataset root (needed when it holds several).
+    #[arg(long)]
+    split: Option<String>,
+    /// Folder to write (index.html, dataset.svg, thumbs/).
+    #[arg(long)]
+    out: PathBuf,
+    /// Frames in the grid, spread evenly over the split.
+    #[arg(long, default_value_t = 48)]
+    max_frames: usize,
 }
 
 const EXPORT_EXAMPLES: &str = "Examples:
@@ -320,6 +349,26 @@ fn set_threads(threads: Option<usize>) -> Result<(), String> {
     Ok(())
 }
 
+/// The dataset report of `dataset` (a split or a dataset root), with the objects' names and
+/// diameters when the dataset has its models folder.
+fn write_dataset_report(
+    dataset: &std::path::Path,
+    split: Option<&str>,
+    out: &std::path::Path,
+    max_frames: usize,
+) -> scenes::Result<pam_report::dataset::DatasetReport> {
+    use pam_report::dataset::{DatasetReportOptions, object_labels, resolve_split};
+    let (split_dir, models) = resolve_split(dataset, split)?;
+    let mut options = DatasetReportOptions {
+        max_frames,
+        ..Default::default()
+    };
+    if let Some(models) = models {
+        (options.names, options.diameters_mm) = object_labels(&models)?;
+    }
+    pam_report::dataset::write_dataset_report(&split_dir, out, &options)
+}
+
 fn main() -> ExitCode {
     scenes::logging::init_cli();
     let cli = Cli::parse();
@@ -334,6 +383,17 @@ fn main() -> ExitCode {
 
 fn run(cli: Cli) -> Result<(), String> {
     match cli.command {
+        Some(Command::Report(a)) => {
+            let report = write_dataset_report(&a.dataset, a.split.as_deref(), &a.out, a.max_frames)
+                .map_err(|e| e.to_string())?;
+            println!(
+                "report: {} frames, {} instances, {} shown; open {}",
+                report.stats.frames,
+                report.stats.instances,
+                report.frames_shown,
+                report.index.display()
+            );
+        }
         Some(Command::Preview(a)) => {
             set_threads(a.scene.threads)?;
             let preset = Preset::resolve(&a.scene.preset).map_err(|e| e.to_string())?;

@@ -9,7 +9,7 @@
 //! change), nor what happens inside an epoch.
 //!
 //! Per epoch: train, validate, check, decide "better", build the metrics line, then write the
-//! weights folders, append the line, and write the checkpoint last. A run killed before the
+//! weights folders, append the line, redraw `curves.svg`, and write the checkpoint last. A run killed before the
 //! checkpoint redoes the epoch from the previous one (identically: tasks draw every random
 //! choice from streams keyed by the epoch) and rewrites what the first try wrote.
 
@@ -171,6 +171,7 @@ pub fn fit<T: Task>(
             run.replace_weights(name, |dir| task.export(dir, &metrics))?;
         }
         run.log_metrics(&metrics)?;
+        crate::curves::write_curves(run.root())?;
         task.record(epoch, &metrics, best);
         let checkpoint = Checkpoint {
             epoch,

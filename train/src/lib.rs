@@ -14,6 +14,7 @@ pub mod ablation;
 pub mod bench;
 pub mod bop_export;
 pub mod classify;
+pub mod curves;
 pub mod data;
 pub mod error;
 pub mod learner;

@@ -100,6 +100,9 @@ enum Command {
     Classify(Box<cli::classify::ClassifyArgs>),
     /// Milliseconds per batch of PointNet and DGCNN, with and without PAMs.
     ClassifyBench(cli::classify::ClassifyBenchArgs),
+    /// Write a training run as an HTML page: its curves, every epoch and its config.
+    #[command(after_help = cli::report::EXAMPLES)]
+    Report(cli::report::ReportArgs),
 }
 
 fn main() -> ExitCode {
@@ -107,6 +110,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Quickstart(args) => cli::quickstart::run(args),
+        Command::Report(args) => cli::report::run(args),
         Command::Pose(args) if !args.seeds.is_empty() => cli::pose_seeds::run(&args),
         Command::Pose(args) => cli::pose::run(*args),
         Command::Seg(args) => cli::seg::run(*args),

@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use pam_infer::eval::{EvalOptions, SymmetrySource, evaluate};
+use pam_infer::eval::{EvalOptions, EvalReport, SymmetrySource, evaluate};
 use pam_infer::{InferError, Result};
 use scenes::bop::{BopSplit, read_results};
 use scenes::catalogue::{CatalogueOptions, Dataset};
@@ -32,8 +32,9 @@ impl From<SymmetryArg> for SymmetrySource {
     }
 }
 
+/// What is scored against what: the arguments `eval` and `report` share.
 #[derive(clap::Args, Debug)]
-pub struct EvalArgs {
+pub struct ScoringArgs {
     /// The results CSV (BOP format: scene_id,im_id,obj_id,score,R,t,time; t in mm).
     #[arg(long)]
     pub results: PathBuf,
@@ -44,13 +45,6 @@ pub struct EvalArgs {
     /// DATASET/models_eval, else DATASET/models.
     #[arg(long)]
     pub models: Option<PathBuf>,
-    /// Write the report here (atomically) instead of printing it.
-    #[arg(long)]
-    pub out: Option<PathBuf>,
-    /// Write the report as JSON (every figure and every instance's distances) instead of
-    /// Markdown.
-    #[arg(long)]
-    pub json: bool,
     /// Which objects count as symmetric (ADD-S in the LineMod test).
     #[arg(long, value_enum, default_value_t = SymmetryArg::DenseFusion)]
     pub symmetry: SymmetryArg,
@@ -65,6 +59,19 @@ pub struct EvalArgs {
     /// Evaluate only these object ids (e.g. the objects a network was trained for).
     #[arg(long, value_delimiter = ',')]
     pub objects: Vec<u32>,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct EvalArgs {
+    #[command(flatten)]
+    pub scoring: ScoringArgs,
+    /// Write the report here (atomically) instead of printing it.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Write the report as JSON (every figure and every instance's distances) instead of
+    /// Markdown.
+    #[arg(long)]
+    pub json: bool,
 }
 
 pub(crate) fn parse_benchmark(s: &str) -> std::result::Result<Dataset, String> {
@@ -112,7 +119,8 @@ pub(crate) fn load_catalogue(dir: &Path, benchmark: Option<Dataset>) -> Result<C
     Ok(Catalogue::load(dir, &options)?)
 }
 
-pub fn run(args: EvalArgs) -> Result<()> {
+/// The estimates, the split and the models of `args`, and the scores.
+pub(crate) fn score(args: &ScoringArgs) -> Result<(EvalReport, BopSplit, Catalogue)> {
     let results = read_results(&args.results)?;
     let split = BopSplit::open(&args.dataset)?;
     let models = models_dir(
@@ -142,6 +150,11 @@ pub fn run(args: EvalArgs) -> Result<()> {
             args.dataset.display()
         );
     }
+    Ok((report, split, catalogue))
+}
+
+pub fn run(args: EvalArgs) -> Result<()> {
+    let (report, _, _) = score(&args.scoring)?;
     let text = if args.json {
         serde_json::to_string_pretty(&report)
             .map_err(|e| InferError::Invalid(format!("cannot serialise the report: {e}")))?

@@ -6,4 +6,5 @@ pub mod eval;
 pub mod import;
 pub mod overlay;
 pub mod params;
+pub mod report;
 pub mod run;

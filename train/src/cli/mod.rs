@@ -8,5 +8,6 @@ pub mod pose;
 pub mod pose_seeds;
 pub mod presets;
 pub mod quickstart;
+pub mod report;
 pub mod run_args;
 pub mod seg;

@@ -31,6 +31,7 @@ pub mod overlay;
 pub mod params;
 pub mod pipeline;
 pub mod poses;
+pub mod seg_eval;
 pub mod segmentation;
 pub mod weights;
 

@@ -3,7 +3,8 @@
 //!
 //! [`LabelMap`] holds class indices (0 = background, k = the network's class k). Which object
 //! a class index stands for is the caller's business (the model card's class list), so that
-//! this module does not depend on a dataset's object ids.
+//! this module does not depend on a dataset's object ids. [`instances`] splits a class region
+//! into its instances (connected pieces, cut where depth jumps).
 //!
 //! Input normalisation, as DenseFusion's vanilla segmentation does it: its
 //! `vanilla_segmentation/data_controller.py` applies torchvision's ImageNet
@@ -11,6 +12,10 @@
 //! crop ([`crate::pipeline::normalise`]), so inputs reach about +-1100.
 //! A SegNet trained by that code expects exactly this, so it is reproduced here (and the
 //! training side must feed its images the same way, through [`segnet_input`]).
+
+pub mod instances;
+
+pub use instances::{InstanceOptions, InstanceRegion, split_instances};
 
 use burn::prelude::*;
 use image::{GrayImage, RgbImage};

@@ -27,6 +27,9 @@ Examples:
   # score a BOP results CSV against LineMod's test split (Table III / IV layouts)
   pam-infer eval --results out/pam_lm-test.csv --dataset data/lm/test --out eval-lm.md
 
+  # score a weights folder's SegNet on a split: per-class IoU, mean IoU, instances found
+  pam-infer seg-eval --weights weights/df-lm --split data/lm/test --out seg-lm.md
+
   # draw the estimates and the ground truth of scene 2 over its RGB images
   pam-infer overlay --results out/pam_lm-test.csv --dataset data/lm/test --scene 2 --gt --out overlays";
 
@@ -53,6 +56,10 @@ enum Command {
     /// Score a BOP results CSV against a BOP split with ground truth: ADD(-S) accuracy
     /// (LineMod), ADD-S / ADD AUC and ADD-S < 2 cm (YCB-Video), per object, mean and all.
     Eval(cli::eval::EvalArgs),
+    /// Score a weights folder's SegNet against a BOP split's visible masks: per-class IoU,
+    /// mean IoU over the object classes, pixel accuracy and instances found.
+    #[command(after_help = cli::seg_eval::EXAMPLES)]
+    SegEval(cli::seg_eval::SegEvalArgs),
     /// Draw the poses of a BOP results CSV (model points and 3D boxes) over the RGB images.
     Overlay(cli::overlay::OverlayArgs),
 }
@@ -67,6 +74,7 @@ fn main() -> ExitCode {
         Command::Bench(args) => cli::bench::run(args),
         Command::Devices(args) => cli::devices::run(args),
         Command::Eval(args) => cli::eval::run(args),
+        Command::SegEval(args) => cli::seg_eval::run(args),
         Command::Overlay(args) => cli::overlay::run(args),
     };
     match result {

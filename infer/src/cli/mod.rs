@@ -7,3 +7,4 @@ pub mod import;
 pub mod overlay;
 pub mod params;
 pub mod run;
+pub mod seg_eval;

@@ -60,7 +60,7 @@ pub fn run(args: SegEvalArgs) -> Result<()> {
     let net = weights.segmentation.as_ref().ok_or_else(|| {
         InferError::Invalid(format!(
             "{}: the card names no segmentation network (expected a \"segmentation\" entry \
-             and {SEGMENTATION_FILE}; pam-train seg writes one)",
+             and {SEGMENTATION_FILE}; `pam-train seg --into` adds one)",
             args.weights.join("card.json").display()
         ))
     })?;

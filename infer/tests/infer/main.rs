@@ -12,6 +12,7 @@ mod params;
 mod pipeline;
 mod pipeline_input;
 mod point_input;
+mod seg_eval;
 mod segnet;
 #[cfg(feature = "wgpu")]
 mod wgpu;

@@ -1,6 +1,7 @@
 //! Estimating every annotated object of a BOP split (what `pam-infer run` does), as a library
 //! call: masks from the split's ground-truth visible masks (an oracle segmentation, as
-//! pose-only benchmarks use) or its boxes, the estimates in BOP results rows.
+//! pose-only benchmarks use), its boxes, or the weights' segmentation network (what a deployed
+//! user without ground truth has), the estimates in BOP results rows.
 
 use std::collections::BTreeSet;
 
@@ -9,6 +10,7 @@ use scenes::bop::{BopScene, BopSplit, PoseEstimate};
 
 use crate::error::{InferError, Result};
 use crate::pipeline::{ObjectHint, ObjectRequest, PixelBox, PoseEstimator, RgbdFrame};
+use crate::segmentation::{InstanceOptions, segment, split_instances};
 
 /// Where each object's pixels come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -17,6 +19,9 @@ pub enum MaskSource {
     Visib,
     /// The visible boxes (`bbox_visib`) of `scene_gt_info.json`: every valid depth inside.
     Box,
+    /// The weights' segmentation network: one request per predicted instance region
+    /// ([`segmented_requests`]), so a repeated object gets one estimate per instance.
+    Segment,
 }
 
 /// Which images of a split to estimate, and how.
@@ -62,7 +67,8 @@ pub fn split_images(split: &BopSplit, run: &SplitRun) -> Result<Vec<(u32, u32)>>
 }
 
 /// One request per annotated object of image `im_id`, in `scene_gt.json`'s order, each with
-/// the hint `masks` names (the visible mask, or the box of `scene_gt_info.json`).
+/// the hint `masks` names (the visible mask, or the box of `scene_gt_info.json`; none with
+/// [`MaskSource::Segment`], so the estimator asks its segmentation network).
 pub fn annotated_requests(
     scene: &BopScene,
     im_id: u32,
@@ -76,10 +82,42 @@ pub fn annotated_requests(
         .map(|(gt_id, gt)| {
             Ok(ObjectRequest {
                 obj_id: gt.obj_id,
-                hint: Some(hint_for(scene, im_id, gt_id, masks, frame)?),
+                hint: hint_for(scene, im_id, gt_id, masks, frame)?,
             })
         })
         .collect()
+}
+
+/// One request per instance region the weights' segmentation network finds in `frame`: the
+/// label map split by [`split_instances`] (4-connected regions of one class, cut where the
+/// frame's depth jumps, small regions dropped), each region's mask as the hint, largest region
+/// first (so a caller that keeps only the first request of an object keeps its largest
+/// region). Fails when the weights have no segmentation network.
+pub fn segmented_requests(
+    estimator: &PoseEstimator,
+    frame: &RgbdFrame,
+    options: &InstanceOptions,
+) -> Result<Vec<ObjectRequest>> {
+    let net = estimator.weights.segmentation.as_ref().ok_or_else(|| {
+        InferError::Invalid(
+            "--masks segment needs weights with a segmentation network (card \"segmentation\")"
+                .into(),
+        )
+    })?;
+    let labels = segment(net, frame.rgb(), &estimator.device);
+    let objects = &estimator.weights.card.objects;
+    Ok(split_instances(&labels, Some(frame.depth_mm()), options)?
+        .into_iter()
+        .filter_map(|region| {
+            // Label k + 1 is class index k of the card.
+            objects
+                .get(usize::from(region.class) - 1)
+                .map(|o| ObjectRequest {
+                    obj_id: o.obj_id,
+                    hint: Some(ObjectHint::Mask(region.mask)),
+                })
+        })
+        .collect())
 }
 
 fn hint_for(
@@ -88,8 +126,9 @@ fn hint_for(
     gt_id: usize,
     masks: MaskSource,
     frame: &RgbdFrame,
-) -> Result<ObjectHint> {
-    Ok(match masks {
+) -> Result<Option<ObjectHint>> {
+    Ok(Some(match masks {
+        MaskSource::Segment => return Ok(None),
         MaskSource::Visib => ObjectHint::Mask(scene.load_mask_visib(im_id, gt_id)?),
         MaskSource::Box => {
             let info = scene
@@ -106,7 +145,7 @@ fn hint_for(
                 None => ObjectHint::Mask(image::GrayImage::new(frame.width(), frame.height())),
             }
         }
-    })
+    }))
 }
 
 /// Estimates the annotated objects of `images` (from [`split_images`]); `flush` is called
@@ -151,15 +190,21 @@ pub fn run_split(
         let scene = current_scene.as_ref().expect("scene opened above");
         let frame = RgbdFrame::load_bop(scene, im_id)?;
         let mut requests = Vec::new();
-        for (gt_id, gt) in scene.gt(im_id).iter().enumerate() {
-            if !known.contains(&gt.obj_id) {
-                counts.unknown_objects += 1;
-                continue;
+        if run.masks == MaskSource::Segment {
+            // No ground truth is read: the network's instances are the objects, split with
+            // the default thresholds.
+            requests = segmented_requests(estimator, &frame, &InstanceOptions::default())?;
+        } else {
+            for (gt_id, gt) in scene.gt(im_id).iter().enumerate() {
+                if !known.contains(&gt.obj_id) {
+                    counts.unknown_objects += 1;
+                    continue;
+                }
+                requests.push(ObjectRequest {
+                    obj_id: gt.obj_id,
+                    hint: hint_for(scene, im_id, gt_id, run.masks, &frame)?,
+                });
             }
-            requests.push(ObjectRequest {
-                obj_id: gt.obj_id,
-                hint: Some(hint_for(scene, im_id, gt_id, run.masks, &frame)?),
-            });
         }
         for outcome in estimator.estimate(&frame, &requests) {
             match outcome.result {

@@ -1,6 +1,8 @@
 //! `pam-infer run`: estimates the poses of every annotated object of a BOP split and writes a
 //! BOP results CSV. Masks come from the split's ground-truth visible masks (`mask_visib/`, an
-//! oracle segmentation, as pose-only benchmarks use) or from the boxes in `scene_gt_info.json`.
+//! oracle segmentation, as pose-only benchmarks use), from the boxes in `scene_gt_info.json`,
+//! or from the weights' segmentation network (`--masks segment`: one estimate per predicted
+//! instance region, largest first, no ground truth read).
 //! The CSV is rewritten atomically every `--flush-every` images, and `--resume` skips the
 //! images it already holds.
 
@@ -18,6 +20,9 @@ enum MaskArg {
     Visib,
     /// The visible boxes (`bbox_visib`) of `scene_gt_info.json`: every valid depth inside.
     Box,
+    /// The weights' segmentation network: one estimate per predicted instance region
+    /// (4-connected pieces of a class, cut at depth jumps, regions below 50 pixels dropped).
+    Segment,
 }
 
 impl From<MaskArg> for MaskSource {
@@ -25,6 +30,7 @@ impl From<MaskArg> for MaskSource {
         match m {
             MaskArg::Visib => MaskSource::Visib,
             MaskArg::Box => MaskSource::Box,
+            MaskArg::Segment => MaskSource::Segment,
         }
     }
 }

@@ -20,14 +20,18 @@ use super::outcome::NotEstimated;
 use super::points::{PointSample, sample_points};
 use crate::error::Result;
 use crate::poses::{MetricPose, best_hypotheses, refine};
-use crate::segmentation::{LabelMap, segment};
+use crate::segmentation::{InstanceOptions, LabelMap, segment, split_instances};
 use crate::weights::Weights;
 
 /// One object to estimate in a frame.
 ///
 /// Without a hint, the weights' segmentation network finds the object (its label is the class
 /// index plus one); the mask's tight box starts the crop, where DenseFusion's LineMod script
-/// takes the bounding rectangle of the largest contour.
+/// takes the bounding rectangle of the largest contour. A single unhinted request of an object
+/// takes the whole region of its class. Several unhinted requests of one object (a frame with
+/// repeated objects) take its instance regions ([`split_instances`] with the default
+/// thresholds), largest first: the k-th request the k-th largest region, and a request beyond
+/// the regions found is not detected.
 #[derive(Debug, Clone)]
 pub struct ObjectRequest {
     /// BOP object id (must be in the weights' card).
@@ -125,6 +129,7 @@ impl PoseEstimator {
         index: usize,
         instance: usize,
         request: &ObjectRequest,
+        instance_hint: Option<&std::result::Result<ObjectHint, NotEstimated>>,
         labels: Option<&LabelMap>,
     ) -> std::result::Result<Prepared, NotEstimated> {
         let card = &self.weights.card;
@@ -136,9 +141,11 @@ impl PoseEstimator {
             ))
         })?;
         let segmented;
-        let hint = match (&request.hint, labels) {
-            (Some(hint), _) => hint,
-            (None, Some(labels)) => {
+        let hint = match (&request.hint, instance_hint, labels) {
+            (Some(hint), _, _) => hint,
+            (None, Some(Ok(hint)), _) => hint,
+            (None, Some(Err(reason)), _) => return Err(reason.clone()),
+            (None, None, Some(labels)) => {
                 segmented = ObjectHint::Mask(labels.mask_of(class as u8 + 1));
                 if segmented.tight_box().is_none() {
                     return Err(NotEstimated::NotDetected(
@@ -147,7 +154,7 @@ impl PoseEstimator {
                 }
                 &segmented
             }
-            (None, None) => {
+            (None, None, None) => {
                 return Err(NotEstimated::NotDetected(
                     "no mask or box was given and these weights have no segmentation network"
                         .into(),
@@ -186,13 +193,15 @@ impl PoseEstimator {
             }
             _ => None,
         };
+        let instance_hints = self.instance_hints(frame, objects, labels.as_ref());
         let mut ready = Vec::new();
         for (i, request) in objects.iter().enumerate() {
             let instance = objects[..i]
                 .iter()
                 .filter(|o| o.obj_id == request.obj_id)
                 .count();
-            match self.prepare(frame, i, instance, request, labels.as_ref()) {
+            let instance_hint = instance_hints[i].as_ref();
+            match self.prepare(frame, i, instance, request, instance_hint, labels.as_ref()) {
                 Ok(p) => ready.push(p),
                 Err(reason) => results[i] = Err(reason),
             }
@@ -212,6 +221,50 @@ impl PoseEstimator {
                 time_s,
             })
             .collect()
+    }
+
+    /// The instance region of each unhinted request whose object has several unhinted
+    /// requests (see [`ObjectRequest`]); `None` where the request's own hint, or its class's
+    /// whole region, applies.
+    fn instance_hints(
+        &self,
+        frame: &RgbdFrame,
+        objects: &[ObjectRequest],
+        labels: Option<&LabelMap>,
+    ) -> Vec<Option<std::result::Result<ObjectHint, NotEstimated>>> {
+        let mut hints = vec![None; objects.len()];
+        let Some(labels) = labels else {
+            return hints;
+        };
+        let mut regions = None;
+        for (i, request) in objects.iter().enumerate() {
+            let same: Vec<usize> = (0..objects.len())
+                .filter(|&j| objects[j].hint.is_none() && objects[j].obj_id == request.obj_id)
+                .collect();
+            // An unknown object is reported by `prepare`.
+            let class = self.weights.card.class_of(request.obj_id);
+            let (Some(k), true, Some(class)) =
+                (same.iter().position(|&j| j == i), same.len() > 1, class)
+            else {
+                continue;
+            };
+            let regions = regions.get_or_insert_with(|| {
+                split_instances(labels, Some(frame.depth_mm()), &InstanceOptions::default())
+                    .expect("a frame's depth has one value per pixel")
+            });
+            let label = class as u8 + 1;
+            let of_class: Vec<_> = regions.iter().filter(|r| r.class == label).collect();
+            hints[i] = Some(match of_class.get(k) {
+                Some(region) => Ok(ObjectHint::Mask(region.mask.clone())),
+                None => Err(NotEstimated::NotDetected(format!(
+                    "request {} of this object, but the segmentation network found {} instance \
+                     regions of it",
+                    k + 1,
+                    of_class.len()
+                ))),
+            });
+        }
+        hints
     }
 
     /// The networks for all prepared objects; returns (request index, outcome).

@@ -178,7 +178,9 @@ mod tests {
     }
 
     fn mask(w: u32, h: u32, inside: impl Fn(u32, u32) -> bool) -> GrayImage {
-        GrayImage::from_fn(w, h, |u, v| image::Luma([if inside(u, v) { 255 } else { 0 }]))
+        GrayImage::from_fn(w, h, |u, v| {
+            image::Luma([if inside(u, v) { 255 } else { 0 }])
+        })
     }
 
     #[test]

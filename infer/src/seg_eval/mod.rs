@@ -27,9 +27,7 @@ use image::{GrayImage, RgbImage};
 use indicatif::{ProgressBar, ProgressStyle};
 use scenes::bop::{BopScene, BopSplit, layout};
 
-pub use counts::{
-    INSTANCE_FOUND_IOU, PixelCounts, best_region_iou, instance_found, mask_iou,
-};
+pub use counts::{INSTANCE_FOUND_IOU, PixelCounts, best_region_iou, instance_found, mask_iou};
 pub use report::{ClassScore, SegReport};
 
 use crate::error::{InferError, Result};

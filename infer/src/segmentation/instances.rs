@@ -155,7 +155,9 @@ mod tests {
 
     /// A `w x h` map with `class` on the pixels `inside` accepts.
     fn map(w: u32, h: u32, f: impl Fn(u32, u32) -> u8) -> LabelMap {
-        let labels = (0..h).flat_map(|v| (0..w).map(move |u| (u, v))).map(|(u, v)| f(u, v));
+        let labels = (0..h)
+            .flat_map(|v| (0..w).map(move |u| (u, v)))
+            .map(|(u, v)| f(u, v));
         LabelMap::new(w, h, labels.collect()).unwrap()
     }
 
@@ -225,17 +227,25 @@ mod tests {
             1
         );
         // Without depth the blob is one instance.
-        assert_eq!(split_instances(&labels, None, &options(1)).unwrap().len(), 1);
+        assert_eq!(
+            split_instances(&labels, None, &options(1)).unwrap().len(),
+            1
+        );
     }
 
     #[test]
     fn a_tiny_speck_is_dropped() {
         // A 5x5 blob and a 2-pixel speck of the same class.
-        let labels = map(10, 6, |u, v| u8::from((u < 5 && v < 5) || (v == 5 && u >= 8)));
+        let labels = map(10, 6, |u, v| {
+            u8::from((u < 5 && v < 5) || (v == 5 && u >= 8))
+        });
         let regions = split_instances(&labels, None, &options(10)).unwrap();
         assert_eq!(regions.len(), 1);
         assert_eq!(regions[0].pixels, 25);
-        assert_eq!(split_instances(&labels, None, &options(2)).unwrap().len(), 2);
+        assert_eq!(
+            split_instances(&labels, None, &options(2)).unwrap().len(),
+            2
+        );
         assert!(
             split_instances(&map(4, 4, |_, _| 0), None, &options(1))
                 .unwrap()

@@ -3,6 +3,8 @@
 //! truth fed back as the prediction (every figure is perfect), and bad input named.
 
 use burn::prelude::*;
+use pam_infer::batch::segmented_requests;
+use pam_infer::pipeline::{ObjectHint, PoseEstimator, RgbdFrame};
 use pam_infer::seg_eval::{SegEvalOptions, evaluate_segmentation, evaluate_split_with};
 use pam_infer::segmentation::InstanceOptions;
 use pam_infer::weights::Weights;
@@ -99,17 +101,48 @@ fn seg_eval_on_a_rendered_split_counts_every_pixel_and_the_oracle_scores_perfect
         .status()
         .unwrap();
     assert!(status.success());
-    assert!(std::fs::read_to_string(&md).unwrap().contains("# Segmentation"));
+    assert!(
+        std::fs::read_to_string(&md)
+            .unwrap()
+            .contains("# Segmentation")
+    );
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     assert_eq!(json["images"], 1);
     assert_eq!(json["pixels"], 160 * 120);
     assert_eq!(json["mean_iou_excludes_background"], true);
 
-    // A missing visible mask is an error naming the file.
+    // `run --masks segment`: one request per predicted instance region, largest first, each
+    // an object of the card.
     let scene_id = split.scene_ids().unwrap()[0];
     let scene = split.scene(scene_id).unwrap();
     let im_id = scene.image_ids()[0];
+    let estimator = PoseEstimator::load(&weights_dir, device.clone()).unwrap();
+    let frame = RgbdFrame::load_bop(&scene, im_id).unwrap();
+    let few = InstanceOptions {
+        min_pixels: 1,
+        ..Default::default()
+    };
+    let requests = segmented_requests(&estimator, &frame, &few).unwrap();
+    assert!(
+        !requests.is_empty(),
+        "an untrained network labels some pixels"
+    );
+    let sizes: Vec<usize> = requests
+        .iter()
+        .map(|r| match &r.hint {
+            Some(ObjectHint::Mask(m)) => m.pixels().filter(|p| p.0[0] > 0).count(),
+            other => panic!("{other:?}"),
+        })
+        .collect();
+    assert!(sizes.windows(2).all(|w| w[0] >= w[1]), "{sizes:?}");
+    assert!(
+        requests
+            .iter()
+            .all(|r| objects.iter().any(|o| o.obj_id == r.obj_id))
+    );
+
+    // A missing visible mask is an error naming the file.
     let mask = layout::mask_visib_path(scene.dir(), im_id, 0);
     std::fs::remove_file(&mask).unwrap();
     let err = evaluate_split_with(&split, objects, &options, |f| Ok(f.truth.clone()))

@@ -110,10 +110,10 @@ pub fn best_region_iou(truth: &GrayImage, label: u8, regions: &[InstanceRegion])
         .fold(0.0, f64::max)
 }
 
-/// Whether a ground-truth instance is found: some predicted region of its label has IoU
-/// >= [`INSTANCE_FOUND_IOU`] with its visible mask. Visible masks of one frame do not overlap,
-/// and a region with IoU >= 0.5 with one of them holds more than half of its own pixels in
-/// it, so a region cannot be credited to two instances (short of an exact tie at 0.5).
+/// Whether a ground-truth instance is found: some predicted region of its label has an IoU of
+/// at least [`INSTANCE_FOUND_IOU`] with its visible mask. Visible masks of one frame do not
+/// overlap, and a region at IoU 0.5 or more with one of them holds more than half of its own
+/// pixels in it, so a region cannot be credited to two instances (short of an exact tie).
 pub fn instance_found(truth: &GrayImage, label: u8, regions: &[InstanceRegion]) -> bool {
     best_region_iou(truth, label, regions) >= INSTANCE_FOUND_IOU
 }

@@ -8,3 +8,4 @@ pub mod overlay;
 pub mod params;
 pub mod report;
 pub mod run;
+pub mod seg_eval;

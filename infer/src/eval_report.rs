@@ -130,6 +130,7 @@ fn curves(report: &EvalReport) -> Vec<Plot> {
             series: per_object(&|r, _, _| r.adi_mm.map(|d| d / 10.0), &cm),
             x_range: Some((0.0, 10.0)),
             y_range: percent,
+            integer_x: false,
             markers: vec![Marker {
                 x: 2.0,
                 label: "2 cm".into(),
@@ -142,6 +143,7 @@ fn curves(report: &EvalReport) -> Vec<Plot> {
             series: per_object(&|r, _, _| r.add_mm.map(|d| d / 10.0), &cm),
             x_range: Some((0.0, 10.0)),
             y_range: percent,
+            integer_x: false,
             markers: Vec::new(),
         }),
         Plot::Line(LineChart {
@@ -151,6 +153,7 @@ fn curves(report: &EvalReport) -> Vec<Plot> {
             series: per_object(&|r, sym, d| lm_distance(r, sym).map(|x| x / d), &k),
             x_range: Some((0.0, 0.3)),
             y_range: percent,
+            integer_x: false,
             markers: vec![Marker {
                 x: 0.1,
                 label: "0.1 d".into(),

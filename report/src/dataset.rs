@@ -333,9 +333,13 @@ fn figures(stats: &DatasetStats, name: &dyn Fn(u32) -> String) -> Result<String>
             "camera elevation",
             "elevation above the support plane (degrees)",
             &stats.elevation_deg,
-            -90.0,
+            if stats.elevation_deg.iter().any(|&e| e < 0.0) {
+                -90.0
+            } else {
+                0.0
+            },
             90.0,
-            36,
+            18,
         )),
         Plot::Bars(Bars {
             title: "instances per object".into(),

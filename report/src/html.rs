@@ -137,6 +137,21 @@ impl Page {
         self.body.push_str("</table>\n");
     }
 
+    /// A list of links (`href` relative to the page) with a description each.
+    pub fn links(&mut self, items: &[(String, String, String)]) {
+        self.body.push_str("<ul>\n");
+        for (href, label, description) in items {
+            let _ = writeln!(
+                self.body,
+                "<li><a href=\"{}\">{}</a>: {}</li>",
+                escape(href),
+                escape(label),
+                escape(description)
+            );
+        }
+        self.body.push_str("</ul>\n");
+    }
+
     /// An image (a file in the report folder) with a caption.
     pub fn figure(&mut self, src: &str, caption: &str) {
         let _ = writeln!(

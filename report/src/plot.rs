@@ -36,6 +36,8 @@ pub struct LineChart {
     pub x_range: Option<(f64, f64)>,
     /// The y range drawn; `None` spans the data (from 0 when the data are non-negative).
     pub y_range: Option<(f64, f64)>,
+    /// The x values are counts (epochs): ticks at whole numbers only.
+    pub integer_x: bool,
 }
 
 /// Counts of values in consecutive bins `[edges[i], edges[i + 1])`.
@@ -153,11 +155,23 @@ fn span(values: impl Iterator<Item = f64>, from_zero: bool) -> (f64, f64) {
     if from_zero && lo >= 0.0 {
         lo = 0.0;
     }
+    if hi - lo < 1e-12 && from_zero && lo >= 0.0 {
+        return (0.0, (hi * 1.1).max(1.0));
+    }
     if hi - lo < 1e-12 {
         let pad = if hi.abs() > 0.0 { hi.abs() * 0.1 } else { 1.0 };
         return (lo - pad, hi + pad);
     }
     (lo, hi + (hi - lo) * 0.05)
+}
+
+/// A tick label for an axis of whole numbers: the number, or nothing between them.
+fn whole_label(v: f64) -> String {
+    if (v - v.round()).abs() < 1e-9 {
+        format!("{}", v.round() as i64)
+    } else {
+        String::new()
+    }
 }
 
 fn no_data(area: &Area, title: &str) -> DrawResult {
@@ -197,12 +211,16 @@ fn draw_line_chart(area: &Area, c: &LineChart) -> DrawResult {
         .x_label_area_size(36)
         .y_label_area_size(56)
         .build_cartesian_2d(x0..x1, y0..y1)?;
-    chart
-        .configure_mesh()
-        .x_desc(&c.x_label)
+    let whole = |v: &f64| whole_label(*v);
+    let mut mesh = chart.configure_mesh();
+    mesh.x_desc(&c.x_label)
         .y_desc(&c.y_label)
-        .light_line_style(WHITE.mix(0.0))
-        .draw()?;
+        .light_line_style(WHITE.mix(0.0));
+    if c.integer_x {
+        mesh.x_labels(((x1 - x0).floor() as usize + 1).clamp(2, 12))
+            .x_label_formatter(&whole);
+    }
+    mesh.draw()?;
     for m in c.markers.iter().filter(|m| m.x >= x0 && m.x <= x1) {
         let grey = RGBColor(120, 120, 120);
         chart.draw_series(std::iter::once(PathElement::new(
@@ -244,10 +262,13 @@ fn draw_histogram(area: &Area, h: &Histogram) -> DrawResult {
         .x_label_area_size(36)
         .y_label_area_size(56)
         .build_cartesian_2d(x0..x1, 0.0..top)?;
+    let whole = |v: &f64| whole_label(*v);
     chart
         .configure_mesh()
         .x_desc(&h.x_label)
         .y_desc("count")
+        .y_labels((top as usize + 1).clamp(2, 10))
+        .y_label_formatter(&whole)
         .light_line_style(WHITE.mix(0.0))
         .draw()?;
     let fill = series_colour(0).mix(0.75).filled();

@@ -3,6 +3,8 @@
 
 use std::path::PathBuf;
 
+pub mod browser;
+
 /// The shared data folder: `$PAM_SHARED` if set, else `../shared` beside the workspace root.
 pub fn shared_dir() -> PathBuf {
     if let Ok(p) = std::env::var("PAM_SHARED") {

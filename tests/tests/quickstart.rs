@@ -1,5 +1,7 @@
-//! The README's main command, tiny: render -> train -> export -> estimate with pam-infer ->
-//! evaluate -> overlays, with every stage's output checked from the files it wrote.
+//! The README's main command, tiny: render -> train the pose network and the segmentation ->
+//! export -> estimate with pam-infer from true and from predicted masks -> evaluate ->
+//! overlays -> reports, with every stage's output checked from the files it wrote, and the
+//! reports loaded in headless Chromium.
 
 use burn::prelude::*;
 use pam_infer::pipeline::PoseEstimator;
@@ -9,6 +11,9 @@ use scenes::bop::{BopSplit, read_results};
 #[test]
 fn quickstart_runs_end_to_end() {
     let dir = tempfile::tempdir().unwrap();
+    // PAM_KEEP_QUICKSTART=DIR keeps the outputs (and the screenshots) there to look at.
+    let out = std::env::var_os("PAM_KEEP_QUICKSTART")
+        .map_or_else(|| dir.path().join("qs"), std::path::PathBuf::from);
     let q = Quickstart {
         train_scenes: 2,
         test_scenes: 1,
@@ -18,9 +23,12 @@ fn quickstart_runs_end_to_end() {
         samples_per_epoch: 6,
         val_samples: 4,
         num_points: 100,
+        seg_epochs: 1,
+        seg_samples_per_epoch: 4,
+        seg_val_samples: 2,
         overlays: 2,
         progress: false,
-        ..Quickstart::new(dir.path().join("qs"))
+        ..Quickstart::new(out)
     };
     let report = run_quickstart(&q).unwrap();
 
@@ -130,4 +138,94 @@ fn quickstart_runs_end_to_end() {
         );
     }
     assert!(report.summary().contains("weights:"));
+
+    // The segmentation: trained, added to the weights, scored on every test frame; the
+    // poses estimated again from its masks and scored beside the others.
+    assert!(estimator.weights.card.segmentation.is_some());
+    let seg_lines = std::fs::read_to_string(report.seg_run_dir.join("metrics.jsonl")).unwrap();
+    assert_eq!(seg_lines.lines().count(), 1);
+    assert_eq!(report.segmentation.images, 2);
+    let segmented: usize = report
+        .eval_segmented
+        .objects
+        .iter()
+        .map(|o| o.instances)
+        .sum();
+    assert_eq!(segmented, annotated.len());
+    assert!(report.segmented_csv.is_file());
+    for text in [
+        "predicted masks",
+        "## Segmentation",
+        "# With the segmentation's masks",
+    ] {
+        assert!(md.contains(text), "{text}: {md}");
+    }
+
+    // Curves beside the metrics of both runs; the report folder with its pages.
+    assert!(report.run_dir.join("curves.svg").is_file());
+    assert!(report.seg_run_dir.join("curves.svg").is_file());
+    let root = report.report_index.parent().unwrap().to_path_buf();
+    let pages = [
+        "index.html",
+        "dataset/index.html",
+        "pose-run/index.html",
+        "seg-run/index.html",
+        "eval/index.html",
+        "eval-segmented/index.html",
+    ];
+    for p in pages {
+        assert!(root.join(p).is_file(), "{p}");
+    }
+    assert!(
+        report
+            .summary()
+            .contains(&report.report_index.display().to_string())
+    );
+
+    // Each page in a real browser: no console errors, every image loaded, and the numbers of
+    // the files it was made from on the page.
+    let Some(browser) = pam_tests::browser::chromium() else {
+        return;
+    };
+    let auc = format!("{:.2}", report.eval.mean.auc_adi_pct);
+    assert!(md.contains(&auc), "{auc}: {md}");
+    let frames = report.frames_rendered - 2;
+    let expected: [(&str, Vec<String>); 6] = [
+        (
+            "index.html",
+            vec![auc.clone(), "Segmentation on the test frames".into()],
+        ),
+        (
+            "dataset/index.html",
+            vec![format!("<td>{frames}</td>"), "dataset.svg".into()],
+        ),
+        (
+            "pose-run/index.html",
+            vec!["<td>2 (estimator)</td>".into(), "curves.svg".into()],
+        ),
+        ("seg-run/index.html", vec!["<td>1</td>".into()]),
+        (
+            "eval/index.html",
+            vec![auc.clone(), "errors.svg".into(), "worst/00.jpg".into()],
+        ),
+        (
+            "eval-segmented/index.html",
+            vec![format!("{:.2}", report.eval_segmented.mean.auc_adi_pct)],
+        ),
+    ];
+    for (page, texts) in expected {
+        let shot = root.join(page.replace('/', "-").replace(".html", ".png"));
+        let loaded = pam_tests::browser::load(&browser, &root.join(page), &shot, 1600);
+        assert!(
+            loaded.console_errors.is_empty(),
+            "{page}: {:?}",
+            loaded.console_errors
+        );
+        assert_eq!(loaded.broken_images(), Some(0), "{page}");
+        for t in texts {
+            assert!(loaded.dom.contains(&t), "{page} does not show {t}");
+        }
+        let png = image::open(&shot).unwrap();
+        assert_eq!(png.width(), 1280, "{page}");
+    }
 }

@@ -197,6 +197,9 @@ pub fn run_plots(kind: RunKind, lines: &[Value]) -> Vec<Plot> {
                 y_label: y_label.to_string(),
                 series,
                 markers: markers.clone(),
+                // Shares are drawn on their whole scale.
+                y_range: (*y_label == "%").then_some((0.0, 100.0)),
+                integer_x: true,
                 ..Default::default()
             })
         })

@@ -5,6 +5,7 @@
 //! runs/NAME/
 //!   config.json            the training config (what `--resume` continues with)
 //!   metrics.jsonl          one JSON object per epoch
+//!   curves.svg             the metrics plotted, redrawn after every epoch
 //!   checkpoints/epoch-0007/  networks, optimiser, state.json; the newest few are kept
 //!   best/                  a pam-infer weights folder: the best validation so far
 //!   last/                  a pam-infer weights folder: the latest epoch

@@ -121,44 +121,46 @@ fn curves(report: &EvalReport) -> Vec<Plot> {
             })
             .collect::<Vec<_>>()
     };
-    let percent = Some((0.0, 100.0));
+    let chart = |title: &str, x_label: &str, series, x_max, marker: Option<(f64, &str)>| {
+        Plot::Line(LineChart {
+            title: title.into(),
+            x_label: x_label.into(),
+            y_label: "instances within (%)".into(),
+            series,
+            x_range: Some((0.0, x_max)),
+            y_range: Some((0.0, 100.0)),
+            integer_x: false,
+            markers: marker
+                .map(|(x, label)| Marker {
+                    x,
+                    label: label.into(),
+                })
+                .into_iter()
+                .collect(),
+        })
+    };
     vec![
-        Plot::Line(LineChart {
-            title: "ADD-S (VOCap curve; its area is the ADD-S AUC)".into(),
-            x_label: "threshold (cm)".into(),
-            y_label: "instances within (%)".into(),
-            series: per_object(&|r, _, _| r.adi_mm.map(|d| d / 10.0), &cm),
-            x_range: Some((0.0, 10.0)),
-            y_range: percent,
-            integer_x: false,
-            markers: vec![Marker {
-                x: 2.0,
-                label: "2 cm".into(),
-            }],
-        }),
-        Plot::Line(LineChart {
-            title: "ADD (VOCap curve; its area is the ADD AUC)".into(),
-            x_label: "threshold (cm)".into(),
-            y_label: "instances within (%)".into(),
-            series: per_object(&|r, _, _| r.add_mm.map(|d| d / 10.0), &cm),
-            x_range: Some((0.0, 10.0)),
-            y_range: percent,
-            integer_x: false,
-            markers: Vec::new(),
-        }),
-        Plot::Line(LineChart {
-            title: "ADD(-S) against k x the diameter (LineMod: k = 0.1)".into(),
-            x_label: "k".into(),
-            y_label: "instances within (%)".into(),
-            series: per_object(&|r, sym, d| lm_distance(r, sym).map(|x| x / d), &k),
-            x_range: Some((0.0, 0.3)),
-            y_range: percent,
-            integer_x: false,
-            markers: vec![Marker {
-                x: 0.1,
-                label: "0.1 d".into(),
-            }],
-        }),
+        chart(
+            "ADD-S (VOCap curve; its area is the ADD-S AUC)",
+            "threshold (cm)",
+            per_object(&|r, _, _| r.adi_mm.map(|d| d / 10.0), &cm),
+            10.0,
+            Some((2.0, "2 cm")),
+        ),
+        chart(
+            "ADD (VOCap curve; its area is the ADD AUC)",
+            "threshold (cm)",
+            per_object(&|r, _, _| r.add_mm.map(|d| d / 10.0), &cm),
+            10.0,
+            None,
+        ),
+        chart(
+            "ADD(-S) against k x the diameter (LineMod: k = 0.1)",
+            "k",
+            per_object(&|r, sym, d| lm_distance(r, sym).map(|x| x / d), &k),
+            0.3,
+            Some((0.1, "0.1 d")),
+        ),
     ]
 }
 

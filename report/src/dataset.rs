@@ -152,7 +152,7 @@ pub fn write_dataset_report(
         frames.extend(scene.image_ids().into_iter().map(|im| (scene_id, im)));
     }
     let shown: Vec<(u32, u32)> = spread(&frames, options.max_frames);
-    let drawn: Vec<Result<(Card, Vec<(String, Vec<u8>)>)>> = shown
+    let drawn: Vec<Result<(Card, Files)>> = shown
         .par_iter()
         .map(|&(scene_id, im_id)| frame_card(&split, scene_id, im_id, options, &name))
         .collect();
@@ -354,14 +354,16 @@ fn figures(stats: &DatasetStats, name: &dyn Fn(u32) -> String) -> Result<String>
     figure_svg(&plots, 2)
 }
 
-#[allow(clippy::type_complexity)]
+/// Files of a report folder: name and bytes.
+type Files = Vec<(String, Vec<u8>)>;
+
 fn frame_card(
     split: &BopSplit,
     scene_id: u32,
     im_id: u32,
     options: &DatasetReportOptions,
     name: &(dyn Fn(u32) -> String + Sync),
-) -> Result<(Card, Vec<(String, Vec<u8>)>)> {
+) -> Result<(Card, Files)> {
     let scene = split.scene(scene_id)?;
     let rgb = scene.load_rgb(im_id)?;
     let gts = scene.gt(im_id);

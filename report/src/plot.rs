@@ -165,6 +165,16 @@ fn span(values: impl Iterator<Item = f64>, from_zero: bool) -> (f64, f64) {
     (lo, hi + (hi - lo) * 0.05)
 }
 
+/// A tick label without trailing zeros (`14`, `0.25`, `1.5e-5` stays as written by `{}`).
+fn tidy_label(v: f64) -> String {
+    if v != 0.0 && v.abs() < 1e-3 {
+        return format!("{v:e}");
+    }
+    let s = format!("{v:.3}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" { "0".into() } else { s.to_string() }
+}
+
 /// A tick label for an axis of whole numbers: the number, or nothing between them.
 fn whole_label(v: f64) -> String {
     if (v - v.round()).abs() < 1e-9 {
@@ -212,9 +222,12 @@ fn draw_line_chart(area: &Area, c: &LineChart) -> DrawResult {
         .y_label_area_size(56)
         .build_cartesian_2d(x0..x1, y0..y1)?;
     let whole = |v: &f64| whole_label(*v);
+    let tidy = |v: &f64| tidy_label(*v);
     let mut mesh = chart.configure_mesh();
     mesh.x_desc(&c.x_label)
         .y_desc(&c.y_label)
+        .x_label_formatter(&tidy)
+        .y_label_formatter(&tidy)
         .light_line_style(WHITE.mix(0.0));
     if c.integer_x {
         mesh.x_labels(((x1 - x0).floor() as usize + 1).clamp(2, 12))
@@ -263,8 +276,10 @@ fn draw_histogram(area: &Area, h: &Histogram) -> DrawResult {
         .y_label_area_size(56)
         .build_cartesian_2d(x0..x1, 0.0..top)?;
     let whole = |v: &f64| whole_label(*v);
+    let tidy = |v: &f64| tidy_label(*v);
     chart
         .configure_mesh()
+        .x_label_formatter(&tidy)
         .x_desc(&h.x_label)
         .y_desc("count")
         .y_labels((top as usize + 1).clamp(2, 10))
@@ -306,6 +321,7 @@ fn draw_bars(area: &Area, b: &Bars) -> DrawResult {
         .configure_mesh()
         .x_labels(n.min(24))
         .x_label_formatter(&label)
+        .y_label_formatter(&|v: &f64| tidy_label(*v))
         .y_desc(&b.y_label)
         .disable_x_mesh()
         .light_line_style(WHITE.mix(0.0))
@@ -320,6 +336,16 @@ fn draw_bars(area: &Area, b: &Bars) -> DrawResult {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn tick_labels_drop_trailing_zeros() {
+        assert_eq!(tidy_label(14.0), "14");
+        assert_eq!(tidy_label(0.25), "0.25");
+        assert_eq!(tidy_label(-0.0), "0");
+        assert_eq!(tidy_label(1.5e-5), "1.5e-5");
+        assert_eq!(whole_label(3.0), "3");
+        assert_eq!(whole_label(2.5), "");
+    }
 
     #[test]
     fn histogram_counts_every_finite_value_once() {

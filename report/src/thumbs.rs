@@ -8,10 +8,22 @@ use scenes::bop::DepthMm;
 use scenes::geometry::{Intrinsics, Pose};
 use scenes::glam::DVec3;
 
-/// The colour of object `obj_id` in masks and legends (the same in every picture).
+/// The colour of object `obj_id` in masks and legends (the same in every picture): saturated
+/// colours only, so that a mask stands out of the dimmed image.
 pub fn object_colour(obj_id: u32) -> Rgb<u8> {
-    let c = crate::plot::series_colour(obj_id.saturating_sub(1) as usize);
-    Rgb([c.0, c.1, c.2])
+    const PALETTE: [[u8; 3]; 10] = [
+        [230, 25, 75],
+        [60, 180, 75],
+        [255, 225, 25],
+        [0, 130, 200],
+        [245, 130, 48],
+        [145, 30, 180],
+        [70, 240, 240],
+        [240, 50, 230],
+        [210, 245, 60],
+        [250, 190, 212],
+    ];
+    Rgb(PALETTE[obj_id.saturating_sub(1) as usize % PALETTE.len()])
 }
 
 /// Draws the model frame of `pose` (x red, y green, z blue, each `length_mm` long) into `rgb`,

@@ -107,17 +107,19 @@ pub fn resume_point<S: DeserializeOwned>(run: &RunDir) -> Result<Option<(usize, 
 
 /// The run folder a task trains in, with where it continues: a new folder in `out` (epoch 1),
 /// or with `resume` the run there, whose config must be `config` but for `epochs`
-/// ([`RunDir::resume_with`]), and its newest checkpoint when it has one.
+/// ([`RunDir::resume_with`], `upgrade` filling the fields an older `config.json` lacks), and
+/// its newest checkpoint when it has one.
 #[allow(clippy::type_complexity)]
 pub fn open_run<C: Serialize + DeserializeOwned, S: DeserializeOwned>(
     out: &Path,
     config: &C,
     resume: bool,
+    upgrade: impl FnOnce(&mut serde_json::Value),
 ) -> Result<(RunDir, Option<(usize, PathBuf, S)>)> {
     if !resume {
         return Ok((RunDir::create(out, config)?, None));
     }
-    let run = RunDir::resume_with(out, config)?;
+    let run = RunDir::resume_with(out, config, upgrade)?;
     let point = resume_point(&run)?;
     Ok((run, point))
 }

@@ -87,6 +87,7 @@ enum Command {
     /// Train the estimator (and the refiner, once its margin is reached) on BOP splits.
     Pose(Box<cli::pose::PoseArgs>),
     /// Train the segmentation decoder (SegNet) on the visible masks of BOP splits.
+    #[command(after_help = cli::seg::EXAMPLES)]
     Seg(Box<cli::seg::SegArgs>),
     /// The paper's ablation: base, CAP, GAP, CAP + GAP at r = 16 and r = 4 ... 64, one table.
     Ablation(Box<cli::ablation::AblationArgs>),

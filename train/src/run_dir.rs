@@ -88,9 +88,13 @@ impl RunDir {
 
     /// Opens the run in `root` to resume it with `asked`, which must be the config the run was
     /// started with but for `epochs` ([`check_resume_config`]); a changed `epochs` is written
-    /// back to `config.json`.
-    pub fn resume_with<C: Serialize + DeserializeOwned>(root: &Path, asked: &C) -> Result<Self> {
-        let (run, saved): (RunDir, C) = Self::open(root)?;
+    /// back to `config.json`. `upgrade` gives an older `config.json` the fields added since.
+    pub fn resume_with<C: Serialize + DeserializeOwned>(
+        root: &Path,
+        asked: &C,
+        upgrade: impl FnOnce(&mut serde_json::Value),
+    ) -> Result<Self> {
+        let (run, saved): (RunDir, C) = Self::open_upgraded(root, upgrade)?;
         let config_path = root.join(CONFIG_FILE);
         check_resume_config(&saved, asked, &config_path)?;
         let asked_json = serde_json::to_value(asked).expect("configs serialise");

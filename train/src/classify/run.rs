@@ -91,7 +91,7 @@ pub fn run_classify_training(
     config.validate(&out.join(CONFIG_FILE), train.class_count())?;
     let class_names = train.class_names().to_vec();
 
-    let (run, resumed) = open_run::<_, ClassifyRecord>(out, config, resume)?;
+    let (run, resumed) = open_run::<_, ClassifyRecord>(out, config, resume, |_| {})?;
     let (first, trainer, record) = match resumed {
         Some((epoch, dir, record)) => {
             check_recorded(&dir, "class_names", &record.class_names, &class_names)?;

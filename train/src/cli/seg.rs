@@ -9,6 +9,14 @@ use pam_train::seg::{SegTrainingConfig, export_into, run_seg_training};
 
 use super::pose::load_models;
 
+pub const EXAMPLES: &str = "Examples:
+  # the quick SegNet, added to a pose run's weights (pam-infer then segments frames itself)
+  pam-train seg --data D/train_pbr --val V/train_pbr --objects 6,7,8 --out runs/demo-seg \\
+                --into runs/demo/best
+  # the acceptance recipe of docs/benchmarks.md: class-balanced, Adam 1e-3, 10 x 180 images
+  pam-train seg --data D/train_pbr --val V/test --objects 6,7,8 --out runs/seg \\
+                --balance-classes --learning-rate 1e-3 --epochs 10 --samples-per-epoch 180";
+
 #[derive(clap::Args, Debug)]
 pub struct SegArgs {
     /// The training split (BOP).
@@ -30,6 +38,15 @@ pub struct SegArgs {
     /// A segmentation training config JSON instead of the preset.
     #[arg(long)]
     pub config: Option<PathBuf>,
+    /// Training images per epoch (overrides the preset's).
+    #[arg(long)]
+    pub samples_per_epoch: Option<usize>,
+    /// Adam's learning rate (overrides the preset's).
+    #[arg(long)]
+    pub learning_rate: Option<f64>,
+    /// Weight the classes by median frequency balancing instead of every pixel alike.
+    #[arg(long)]
+    pub balance_classes: bool,
     /// Add the best network to this pam-infer weights folder (its card gets the decoder).
     #[arg(long)]
     pub into: Option<PathBuf>,
@@ -53,6 +70,15 @@ pub fn run(args: SegArgs) -> Result<()> {
     }
     if let Some(s) = args.run.seed {
         config.seed = s;
+    }
+    if let Some(n) = args.samples_per_epoch {
+        config.samples_per_epoch = Some(n);
+    }
+    if let Some(lr) = args.learning_rate {
+        config.learning_rate = lr;
+    }
+    if args.balance_classes {
+        config.balance_classes = true;
     }
     let device = pam_infer::backend::device(args.run.device.as_deref())?.autodiff();
     let summary = run_seg_training(

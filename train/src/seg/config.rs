@@ -63,9 +63,24 @@ pub struct SegTrainingConfig {
     pub image_scale: f64,
     #[config(default = "SegAugmentConfig::new()")]
     pub augment: SegAugmentConfig,
+    /// Weight each class's cross-entropy terms by median frequency balancing
+    /// ([`super::balance`]) instead of every pixel alike (DenseFusion's plain mean): the
+    /// objects, a few percent of the pixels, are learnt as soon as the background.
+    #[config(default = false)]
+    pub balance_classes: bool,
 }
 
 impl SegTrainingConfig {
+    /// Fields added after the first release; an older `config.json` gets their defaults,
+    /// which are what those runs did.
+    pub const ADDED_FIELDS: [&'static str; 1] = ["balance_classes"];
+
+    /// Gives a serialised config written before [`Self::ADDED_FIELDS`] existed their defaults.
+    pub fn upgrade_json(config: &mut serde_json::Value) {
+        let defaults = serde_json::to_value(Self::new(SegNetConfig::cpu(2))).expect("serialises");
+        scenes::io::fill_missing(config, &defaults, &Self::ADDED_FIELDS);
+    }
+
     /// DenseFusion's vanilla segmentation (`vanilla_segmentation/train.py`): the full SegNet, Adam
     /// 1e-4, batch 3, 5000 training and 1000 validation images per epoch, 600 epochs, full-size
     /// frames, flips and pixel noise sigma 5, ColorJitter.

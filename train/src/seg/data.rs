@@ -76,6 +76,42 @@ impl SegFrames {
     }
 
     /// Frame `i` (`i < len()`) with its instances, read from its files.
+    /// Per label (0 the background, `k + 1` class `k` of `classes`): the visible pixels over
+    /// every frame and the frames holding any, from `scene_gt_info.json`'s `px_count_visib`;
+    /// and the pixels of one image (the first frame's: a split's frames share their camera).
+    pub fn label_pixels(&self, classes: &ClassMap) -> Result<(Vec<u64>, Vec<u64>, u64)> {
+        let (first_scene, first_im) = self.frames[0];
+        let rgb = self.scenes[first_scene].load_rgb(first_im)?;
+        let image_pixels = u64::from(rgb.width()) * u64::from(rgb.height());
+        let labels = classes.len() + 1;
+        let (mut pixels, mut images) = (vec![0u64; labels], vec![0u64; labels]);
+        for &(s, im) in &self.frames {
+            let scene = &self.scenes[s];
+            let infos = scene.gt_info(im).ok_or_else(|| {
+                TrainError::Scenes(scenes::Error::format(
+                    scene.dir().join("scene_gt_info.json"),
+                    format!("image \"{im}\""),
+                    "missing; balance_classes needs every frame's visible pixel counts",
+                ))
+            })?;
+            let mut present = vec![false; labels];
+            let mut covered = 0u64;
+            for (gt, info) in scene.gt(im).iter().zip(infos) {
+                if let Some(k) = classes.class_of(gt.obj_id) {
+                    pixels[k + 1] += info.px_count_visib;
+                    covered += info.px_count_visib;
+                    present[k + 1] |= info.px_count_visib > 0;
+                }
+            }
+            pixels[0] += image_pixels.saturating_sub(covered);
+            present[0] = true;
+            for (n, p) in images.iter_mut().zip(present) {
+                *n += u64::from(p);
+            }
+        }
+        Ok((pixels, images, image_pixels))
+    }
+
     pub fn frame(&self, i: usize) -> Result<AnnotatedFrame> {
         let (scene, im_id) = self.frames[i];
         Ok(self.scenes[scene].annotated_frame(im_id)?)

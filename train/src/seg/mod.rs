@@ -15,6 +15,7 @@
 //! ([`pam_infer::segmentation::segnet_input`]: ImageNet normalisation on 0-255 values, padding
 //! to multiples of 32); the loss and scores cover the unpadded pixels only.
 
+pub mod balance;
 pub mod config;
 pub mod data;
 pub mod labels;

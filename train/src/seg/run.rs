@@ -14,6 +14,7 @@ use serde::{Deserialize, Serialize};
 
 use burn::prelude::*;
 
+use super::balance::median_frequency_weights;
 use super::config::SegTrainingConfig;
 use super::data::{
     SegFrames, SegSample, Stream, augment, epoch_order, frame_sample, stream_rng, stream_seed,
@@ -70,7 +71,8 @@ pub fn run_seg_training_on(
 ) -> Result<SegRunSummary> {
     let classes = ClassMap::new(objects)?;
     config.validate(&out.join(CONFIG_FILE), classes.len())?;
-    let (run, resumed) = open_run::<_, SegRecord>(out, config, resume)?;
+    let (run, resumed) =
+        open_run::<_, SegRecord>(out, config, resume, SegTrainingConfig::upgrade_json)?;
     let (first, trainer, record) = match resumed {
         Some((epoch, dir, record)) => {
             check_recorded(&dir, "objects", &record.objects, &objects.to_vec())?;
@@ -86,6 +88,14 @@ pub fn run_seg_training_on(
             };
             (1, SegTrainer::new(config, init, device), record)
         }
+    };
+    let trainer = if config.balance_classes {
+        let (pixels, images, image_pixels) = train.label_pixels(&classes)?;
+        let weights = median_frequency_weights(&pixels, &images, image_pixels);
+        tracing::info!("class weights (median frequency balancing, background first): {weights:?}");
+        trainer.with_class_weights(&weights)
+    } else {
+        trainer
     };
     let mut task = SegTask {
         config,

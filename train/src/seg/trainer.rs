@@ -10,7 +10,7 @@ use pam_infer::weights::native::{SEGMENTATION_FILE, load_module, save_module};
 
 use super::config::SegTrainingConfig;
 use super::data::{SegSample, to_batches};
-use super::loss::cross_entropy_sum;
+use super::loss::{cross_entropy_sum, weighted_cross_entropy_sums};
 use crate::error::Result;
 use crate::optim_state;
 use crate::param_ids::with_path_ids;
@@ -27,6 +27,8 @@ pub struct SegTrainer {
     optim: ModuleOptimizer,
     /// The autodiff device training runs on.
     device: Device,
+    /// Per-label loss weights (`[C]`); `None` weighs every pixel alike.
+    class_weights: Option<Tensor<1>>,
 }
 
 fn adam(config: &SegTrainingConfig) -> ModuleOptimizer {
@@ -45,7 +47,14 @@ impl SegTrainer {
             model,
             optim: adam(config),
             device,
+            class_weights: None,
         }
+    }
+
+    /// Weighs each label's cross-entropy terms by `weights` (one per label, background first).
+    pub fn with_class_weights(mut self, weights: &[f32]) -> Self {
+        self.class_weights = Some(Tensor::<1>::from_floats(weights, &self.device));
+        self
     }
 
     /// The network and optimiser of a checkpoint folder written by [`SegTrainer::save`].
@@ -61,6 +70,7 @@ impl SegTrainer {
             model,
             optim,
             device,
+            class_weights: None,
         })
     }
 
@@ -89,6 +99,9 @@ impl SegTrainer {
         let batches = to_batches(samples, &self.device);
         let pixels: usize = batches.iter().map(|b| b.pixels()).sum();
         let mut total: Option<Tensor<1>> = None;
+        // With class weights: the weight sum, and the plain sum for the reported loss.
+        let mut weight_total: Option<Tensor<1>> = None;
+        let mut plain_total = 0.0f64;
         let mut correct = 0u64;
         for batch in batches {
             let (w, h) = batch.size;
@@ -97,14 +110,27 @@ impl SegTrainer {
                     .forward(batch.images)
                     .slice(s![.., .., 0..h as usize, 0..w as usize]);
             correct += count_correct(logits.clone().detach(), batch.labels.clone());
-            let ce = cross_entropy_sum(logits, batch.labels);
-            total = Some(match total {
-                Some(t) => t + ce,
-                None => ce,
-            });
+            let add = |sum: Option<Tensor<1>>, x: Tensor<1>| Some(sum.map_or(x.clone(), |t| t + x));
+            match &self.class_weights {
+                None => total = add(total, cross_entropy_sum(logits, batch.labels)),
+                Some(weights) => {
+                    let (weighted, n, plain) =
+                        weighted_cross_entropy_sums(logits, batch.labels, weights);
+                    plain_total += f64::from(plain.detach().into_scalar::<f32>());
+                    total = add(total, weighted);
+                    weight_total = add(weight_total, n);
+                }
+            }
         }
-        let loss = total.expect("at least one batch") / pixels as f32;
-        let mean = f64::from(loss.clone().detach().into_scalar::<f32>());
+        let total = total.expect("at least one batch");
+        let (loss, mean) = match weight_total {
+            None => {
+                let loss = total / pixels as f32;
+                let mean = f64::from(loss.clone().detach().into_scalar::<f32>());
+                (loss, mean)
+            }
+            Some(n) => (total / n.detach(), plain_total / pixels as f64),
+        };
         let grads = GradientsParams::from_grads(loss.backward(), &self.model);
         let model = self.model.clone();
         self.model = self.optim.step(self.config.learning_rate, model, grads);

@@ -81,8 +81,8 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
-    /// Render, train, estimate, evaluate and draw on built-in defaults (12-15 minutes on a
-    /// 2-core CPU): the whole path in one command.
+    /// Render, train, estimate, evaluate, draw and report on built-in defaults (about 11
+    /// minutes on a 2-core CPU): the whole path in one command.
     Quickstart(cli::quickstart::QuickstartArgs),
     /// Train the estimator (and the refiner, once its margin is reached) on BOP splits.
     Pose(Box<cli::pose::PoseArgs>),

@@ -455,6 +455,132 @@ mod tests {
         assert!(elevation_deg(&gt, None).unwrap().abs() < 1e-9);
     }
 
+    /// A dataset root holding `splits`, each with one scene of one 64x48 image showing
+    /// objects 1 and 2 (object 2 half hidden).
+    fn hand_made(root: &Path, splits: &[&str]) {
+        use scenes::bop::{self, GtInfo, layout};
+        let k = scenes::Intrinsics {
+            fx: 60.0,
+            fy: 60.0,
+            cx: 32.0,
+            cy: 24.0,
+            width: 64,
+            height: 48,
+        };
+        std::fs::create_dir_all(root).unwrap();
+        let camera = bop::DatasetCamera::from_intrinsics(&k, 1.0)
+            .to_json()
+            .unwrap();
+        std::fs::write(root.join(layout::CAMERA_JSON), camera).unwrap();
+        for split in splits {
+            let scene = root.join(split).join("000000");
+            for sub in ["rgb", "depth", "mask_visib"] {
+                std::fs::create_dir_all(scene.join(sub)).unwrap();
+            }
+            let pose = |x: f64| Pose::new(scenes::glam::DMat3::IDENTITY, DVec3::new(x, 0.0, 800.0));
+            let gts = BTreeMap::from([(
+                0u32,
+                vec![
+                    GtEntry {
+                        obj_id: 1,
+                        pose: pose(-50.0),
+                    },
+                    GtEntry {
+                        obj_id: 2,
+                        pose: pose(50.0),
+                    },
+                ],
+            )]);
+            let info = |visib: u64| GtInfo {
+                bbox_obj: [0, 0, 10, 10],
+                bbox_visib: [0, 0, 10, 10],
+                px_count_all: 100,
+                px_count_valid: 100,
+                px_count_visib: visib,
+                visib_fract: visib as f64 / 100.0,
+            };
+            let infos = BTreeMap::from([(0u32, vec![info(100), info(50)])]);
+            let cameras = BTreeMap::from([(0u32, bop::CameraEntry::new(&k, 1.0))]);
+            std::fs::write(
+                scene.join(layout::SCENE_GT_JSON),
+                bop::scene_gt_to_json(&gts).unwrap(),
+            )
+            .unwrap();
+            std::fs::write(
+                scene.join(layout::SCENE_GT_INFO_JSON),
+                bop::scene_gt_info_to_json(&infos).unwrap(),
+            )
+            .unwrap();
+            std::fs::write(
+                scene.join(layout::SCENE_CAMERA_JSON),
+                bop::scene_camera_to_json(&cameras).unwrap(),
+            )
+            .unwrap();
+            let rgb = image::RgbImage::from_pixel(64, 48, image::Rgb([90, 120, 150]));
+            bop::images::write_rgb(
+                &layout::rgb_path(&scene, 0, "png"),
+                &rgb,
+                bop::RgbFormat::Png,
+            )
+            .unwrap();
+            let depth = bop::DepthMm::from_pixel(64, 48, image::Luma([800.0]));
+            bop::images::write_depth(&layout::depth_path(&scene, 0), &depth, 1.0).unwrap();
+            let mask = image::GrayImage::from_fn(64, 48, |x, _| {
+                image::Luma([if x < 20 { 255 } else { 0 }])
+            });
+            bop::images::write_mask(&layout::mask_visib_path(&scene, 0, 0), &mask).unwrap();
+            bop::images::write_mask(&layout::mask_visib_path(&scene, 0, 1), &mask).unwrap();
+        }
+    }
+
+    #[test]
+    fn a_hand_made_split_is_found_counted_and_drawn() {
+        let tmp = tempfile::tempdir().unwrap();
+        let root = tmp.path().join("ds");
+        hand_made(&root, &["train_pbr"]);
+        let (split, models) = resolve_split(&root, None).unwrap();
+        assert_eq!(split, root.join("train_pbr"));
+        assert_eq!(models, None);
+        assert_eq!(resolve_split(&split, None).unwrap().0, split);
+        assert!(
+            resolve_split(&root, Some("test"))
+                .unwrap_err()
+                .to_string()
+                .contains("no split")
+        );
+
+        let out = tmp.path().join("report");
+        let mut options = DatasetReportOptions::default();
+        options.names.insert(1, "<ape>".into());
+        let report = write_dataset_report(&split, &out, &options).unwrap();
+        let s = &report.stats;
+        assert_eq!((s.frames, s.instances), (1, 2));
+        assert_eq!(s.visib_fract, vec![1.0, 0.5]);
+        assert_eq!(s.per_object, BTreeMap::from([(1, 1), (2, 1)]));
+        assert_eq!(s.instances_per_frame, vec![2]);
+        assert!((s.distance_mm[0] - (800.0f64.powi(2) + 50.0f64.powi(2)).sqrt()).abs() < 1e-9);
+        for file in [
+            "dataset.svg",
+            "thumbs/000000_000000_rgb.jpg",
+            "thumbs/000000_000000_depth.jpg",
+            "thumbs/000000_000000_masks.jpg",
+        ] {
+            assert!(out.join(file).is_file(), "{file}");
+        }
+        let html = std::fs::read_to_string(&report.index).unwrap();
+        assert!(html.contains("&lt;ape&gt; (1)") && !html.contains("<ape>"));
+        assert!(html.contains("data-tags=\" obj-1 obj-2 \""), "{html}");
+
+        // Two splits: the user must choose.
+        hand_made(&root, &["test"]);
+        let err = resolve_split(&root, None).unwrap_err().to_string();
+        assert!(err.contains("--split"), "{err}");
+        assert_eq!(
+            resolve_split(&root, Some("test")).unwrap().0,
+            root.join("test")
+        );
+    }
+
     #[test]
     fn spread_keeps_the_first_and_spaces_the_rest() {
         let all: Vec<u32> = (0..10).collect();

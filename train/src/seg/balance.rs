@@ -19,7 +19,7 @@ pub fn median_frequency_weights(pixels: &[u64], images: &[u64], image_pixels: u6
     }
     seen.sort_by(f64::total_cmp);
     let mid = seen.len() / 2;
-    let median = if seen.len() % 2 == 0 {
+    let median = if seen.len().is_multiple_of(2) {
         (seen[mid - 1] + seen[mid]) / 2.0
     } else {
         seen[mid]

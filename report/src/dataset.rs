@@ -16,7 +16,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
-use scenes::bop::{BopSplit, CameraEntry, GtEntry};
+use scenes::bop::{BopScene, BopSplit, CameraEntry, GtEntry};
 use scenes::glam::DVec3;
 use scenes::{Error, Result};
 
@@ -67,9 +67,13 @@ pub struct DatasetStats {
 impl DatasetStats {
     /// The statistics of every frame of `split`.
     pub fn of_split(split: &BopSplit) -> Result<DatasetStats> {
+        Ok(Self::of_scenes(&open_scenes(split)?))
+    }
+
+    /// The statistics of every frame of `scenes`.
+    fn of_scenes(scenes: &[BopScene]) -> DatasetStats {
         let mut stats = DatasetStats::default();
-        for scene_id in split.scene_ids()? {
-            let scene = split.scene(scene_id)?;
+        for scene in scenes {
             for im_id in scene.image_ids() {
                 let gts = scene.gt(im_id);
                 stats.frames += 1;
@@ -89,8 +93,17 @@ impl DatasetStats {
                 }
             }
         }
-        Ok(stats)
+        stats
     }
+}
+
+/// Every scene of `split`, each read once.
+fn open_scenes(split: &BopSplit) -> Result<Vec<BopScene>> {
+    split
+        .scene_ids()?
+        .into_iter()
+        .map(|id| split.scene(id))
+        .collect()
 }
 
 /// The camera's elevation seen from the instance, degrees (see the module documentation).
@@ -127,8 +140,8 @@ pub fn write_dataset_report(
     out: &Path,
     options: &DatasetReportOptions,
 ) -> Result<DatasetReport> {
-    let split = BopSplit::open(split_dir)?;
-    let stats = DatasetStats::of_split(&split)?;
+    let scenes = open_scenes(&BopSplit::open(split_dir)?)?;
+    let stats = DatasetStats::of_scenes(&scenes);
     if stats.frames == 0 {
         return Err(Error::Invalid(format!(
             "{}: the split holds no frames; expected scenes with scene_gt.json",
@@ -146,15 +159,14 @@ pub fn write_dataset_report(
         figures(&stats, &name)?.into_bytes(),
     )];
 
-    let mut frames = Vec::new();
-    for scene_id in split.scene_ids()? {
-        let scene = split.scene(scene_id)?;
-        frames.extend(scene.image_ids().into_iter().map(|im| (scene_id, im)));
-    }
-    let shown: Vec<(u32, u32)> = spread(&frames, options.max_frames);
+    let frames: Vec<(&BopScene, u32)> = scenes
+        .iter()
+        .flat_map(|scene| scene.image_ids().into_iter().map(move |im| (scene, im)))
+        .collect();
+    let shown = spread(&frames, options.max_frames);
     let drawn: Vec<Result<(Card, Files)>> = shown
         .par_iter()
-        .map(|&(scene_id, im_id)| frame_card(&split, scene_id, im_id, options, &name))
+        .map(|&(scene, im_id)| frame_card(scene, im_id, options, &name))
         .collect();
     let mut cards = Vec::with_capacity(drawn.len());
     for d in drawn {
@@ -250,7 +262,15 @@ pub fn object_labels(models: &Path) -> Result<(BTreeMap<u32, String>, BTreeMap<u
         },
         ..Default::default()
     };
-    let catalogue = scenes::Catalogue::load(models, &options)?;
+    Ok(catalogue_labels(&scenes::Catalogue::load(
+        models, &options,
+    )?))
+}
+
+/// The names and diameters of `catalogue`'s objects, for legends and axes.
+pub fn catalogue_labels(
+    catalogue: &scenes::Catalogue,
+) -> (BTreeMap<u32, String>, BTreeMap<u32, f64>) {
     let mut names = BTreeMap::new();
     let mut diameters = BTreeMap::new();
     for id in catalogue.ids() {
@@ -259,7 +279,7 @@ pub fn object_labels(models: &Path) -> Result<(BTreeMap<u32, String>, BTreeMap<u
             diameters.insert(id, model.info.diameter_mm);
         }
     }
-    Ok((names, diameters))
+    (names, diameters)
 }
 
 /// Up to `max` items of `all`, evenly spaced from the first.
@@ -358,13 +378,12 @@ fn figures(stats: &DatasetStats, name: &dyn Fn(u32) -> String) -> Result<String>
 type Files = Vec<(String, Vec<u8>)>;
 
 fn frame_card(
-    split: &BopSplit,
-    scene_id: u32,
+    scene: &BopScene,
     im_id: u32,
     options: &DatasetReportOptions,
     name: &(dyn Fn(u32) -> String + Sync),
 ) -> Result<(Card, Files)> {
-    let scene = split.scene(scene_id)?;
+    let scene_id = scene.scene_id();
     let rgb = scene.load_rgb(im_id)?;
     let gts = scene.gt(im_id);
     let mut with_axes = rgb.clone();

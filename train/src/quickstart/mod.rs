@@ -314,7 +314,6 @@ pub fn run_quickstart(q: &Quickstart) -> Result<QuickstartReport> {
     let report_index = pages::write_reports(&pages::Reports {
         out: &q.out.join("report"),
         train_split: &train_split,
-        models: &train_root.join("models"),
         pose_run: &run_dir,
         seg_run: &seg_run_dir,
         test: &test,

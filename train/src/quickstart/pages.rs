@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use pam_infer::eval::EvalReport;
 use pam_infer::eval_report::{EvalPageOptions, write_eval_page};
 use pam_infer::seg_eval::SegReport;
-use pam_report::dataset::{DatasetReportOptions, object_labels, write_dataset_report};
+use pam_report::dataset::{DatasetReportOptions, catalogue_labels, write_dataset_report};
 use pam_report::html::{Page, write_report};
 use scenes::Catalogue;
 use scenes::bop::BopSplit;
@@ -24,11 +24,12 @@ fn pct(v: f64) -> String {
 
 /// The rows of the side-by-side table: object, instances, then ADD(-S) < 0.1 d and ADD-S AUC
 /// with ground-truth masks and with predicted masks; MEAN and ALL last.
-pub fn side_by_side(gt: &EvalReport, predicted: &EvalReport) -> Vec<Vec<String>> {
+/// `star` marks symmetric objects (`\*` in Markdown, `*` in HTML).
+pub fn side_by_side(gt: &EvalReport, predicted: &EvalReport, star: &str) -> Vec<Vec<String>> {
     let mut rows = Vec::new();
     for o in &gt.objects {
         let p = predicted.objects.iter().find(|p| p.obj_id == o.obj_id);
-        let star = if o.symmetric { "\\*" } else { "" };
+        let star = if o.symmetric { star } else { "" };
         rows.push(vec![
             format!("{}{star}", scenes::model::object_label(o.obj_id, &o.name)),
             o.instances.to_string(),
@@ -89,7 +90,7 @@ pub fn eval_markdown(gt: &EvalReport, predicted: &EvalReport, seg: &SegReport) -
     );
     s += &format!("| {} |\n", SIDE_BY_SIDE_HEADER.join(" | "));
     s += "|---|---:|---:|---:|---:|---:|\n";
-    for row in side_by_side(gt, predicted) {
+    for row in side_by_side(gt, predicted, "\\*") {
         s += &format!("| {} |\n", row.join(" | "));
     }
     s += "\n";
@@ -105,7 +106,6 @@ pub fn eval_markdown(gt: &EvalReport, predicted: &EvalReport, seg: &SegReport) -
 pub struct Reports<'a> {
     pub out: &'a Path,
     pub train_split: &'a Path,
-    pub models: &'a Path,
     pub pose_run: &'a Path,
     pub seg_run: &'a Path,
     pub test: &'a BopSplit,
@@ -118,7 +118,7 @@ pub struct Reports<'a> {
 /// Writes `out/{dataset,pose-run,seg-run,eval,eval-segmented}/` and `out/index.html`, which
 /// links them; returns the index.
 pub fn write_reports(r: &Reports) -> Result<PathBuf> {
-    let (names, diameters_mm) = object_labels(r.models)?;
+    let (names, diameters_mm) = catalogue_labels(r.catalogue);
     let dataset = write_dataset_report(
         r.train_split,
         &r.out.join("dataset"),
@@ -151,13 +151,10 @@ pub fn write_reports(r: &Reports) -> Result<PathBuf> {
          segmentation trained, the test split's poses estimated from the ground-truth masks \
          and from the segmentation's own masks.",
     );
-    let header = SIDE_BY_SIDE_HEADER.map(|h| h.replace("\\*", "*"));
-    let header: Vec<&str> = header.iter().map(String::as_str).collect();
-    let rows: Vec<Vec<String>> = side_by_side(r.eval, r.eval_segmented)
-        .into_iter()
-        .map(|row| row.into_iter().map(|c| c.replace("\\*", " *")).collect())
-        .collect();
-    page.table(&header, &rows);
+    page.table(
+        &SIDE_BY_SIDE_HEADER,
+        &side_by_side(r.eval, r.eval_segmented, " *"),
+    );
     let seg = r.segmentation;
     let iou = |v: Option<f64>| v.map_or("-".into(), |v| format!("{v:.3}"));
     let mut seg_rows: Vec<Vec<String>> = seg

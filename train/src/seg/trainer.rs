@@ -110,7 +110,12 @@ impl SegTrainer {
                     .forward(batch.images)
                     .slice(s![.., .., 0..h as usize, 0..w as usize]);
             correct += count_correct(logits.clone().detach(), batch.labels.clone());
-            let add = |sum: Option<Tensor<1>>, x: Tensor<1>| Some(sum.map_or(x.clone(), |t| t + x));
+            let add = |sum: Option<Tensor<1>>, x: Tensor<1>| {
+                Some(match sum {
+                    Some(t) => t + x,
+                    None => x,
+                })
+            };
             match &self.class_weights {
                 None => total = add(total, cross_entropy_sum(logits, batch.labels)),
                 Some(weights) => {

@@ -6,12 +6,14 @@
 //! parameter `t`, so hits are comparable across instances. All lengths are millimetres.
 //!
 //! The path tracer's secondary rays, which go alone and in every direction, use a third
-//! structure: [`WorldBvh`], one 8-wide tree over the scene's triangles placed in the world.
+//! structure: [`WorldBvh`], one 4-wide tree over the scene's triangles placed in the world.
 
 mod blas;
+mod bvh4;
 mod packet;
 mod screen_bins;
 mod tlas;
+mod tri4;
 mod world;
 
 pub use blas::{Blas, LocalHit};

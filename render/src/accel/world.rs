@@ -1,27 +1,25 @@
-//! One 8-wide BVH over every triangle of a scene in world coordinates, for rays that go
-//! alone (the path tracer's continuation and shadow rays). Objects dropped in a pile have
+//! One 4-wide BVH ([`Bvh4`]) over every triangle of a scene in world coordinates, for rays
+//! that go alone (the path tracer's continuation and shadow rays). Objects dropped in a pile have
 //! overlapping boxes, so a two-level traversal enters several meshes' trees for one ray; one
 //! tree over the world's triangles separates them by the surface area heuristic instead.
 //! Built once per scene from the meshes' BVHs and the instances' rigid transforms (about
 //! 0.1 s for 170k triangles on 2 cores, once for all of a scene's views).
 
-use std::time::Duration;
-
 use glam::Vec2;
 use obvhs::BvhBuildParams;
-use obvhs::cwbvh::CwBvh;
-use obvhs::cwbvh::builder::build_cwbvh_from_tris;
-use obvhs::ray::{Ray, RayHit};
-use obvhs::rt_triangle::RtTriangle;
+use obvhs::ray::Ray;
 use obvhs::triangle::Triangle;
 
+use super::bvh4::Bvh4;
 use super::{Hit, SceneAccel};
 
-/// The scene's triangles in world coordinates (mm) under one 8-wide tree.
+/// The most triangles a leaf of the world's tree holds: one full block of four traces the
+/// `ycbv_pbr` bench view faster than leaves of one to three.
+const LEAF_TRIANGLES: u32 = 4;
+
+/// The scene's triangles in world coordinates (mm) under one 4-wide tree.
 pub struct WorldBvh {
-    bvh: CwBvh,
-    /// In the tree's order.
-    triangles: Vec<RtTriangle>,
+    bvh: Bvh4,
     /// In the tree's order: (instance, triangle in the instance's mesh).
     owners: Vec<(u32, u32)>,
     instances: usize,
@@ -43,34 +41,23 @@ impl WorldBvh {
                 owners.push((i as u32, mesh_triangle));
             }
         }
-        // medium_build without spatial splits (primitive_indices stays a permutation), up to
-        // 3 triangles a leaf: as fast to trace as slow_build's tree on clutter scenes, and
-        // half its build time.
+        // medium_build without spatial splits (the tree's order stays a permutation), up to
+        // LEAF_TRIANGLES triangles a leaf.
         let params = BvhBuildParams {
-            max_prims_per_leaf: 3,
+            max_prims_per_leaf: LEAF_TRIANGLES,
             ..BvhBuildParams::medium_build()
         };
-        let bvh = build_cwbvh_from_tris(&tris, params, &mut Duration::default());
-        let triangles = bvh
-            .primitive_indices
-            .iter()
-            .map(|&i| RtTriangle::from(&tris[i as usize]))
-            .collect();
-        let owners = bvh
-            .primitive_indices
-            .iter()
-            .map(|&i| owners[i as usize])
-            .collect();
+        let bvh = Bvh4::build(&tris, params);
+        let owners = bvh.order().iter().map(|&i| owners[i as usize]).collect();
         WorldBvh {
             bvh,
-            triangles,
             owners,
             instances: accel.instances().len(),
         }
     }
 
     pub fn triangle_count(&self) -> usize {
-        self.triangles.len()
+        self.bvh.triangle_count()
     }
 
     /// Instances the tree was built over.
@@ -78,34 +65,21 @@ impl WorldBvh {
         self.instances
     }
 
-    /// Closest hit along `ray` (world frame) within `[ray.tmin, ray.tmax]`.
+    /// Closest hit along `ray` (world frame) with its `t` in `[ray.tmin, ray.tmax)`.
     pub fn closest(&self, ray: &Ray) -> Option<Hit> {
-        if self.triangles.is_empty() {
-            return None;
-        }
-        let mut hit = RayHit::none();
-        if !self
-            .bvh
-            .ray_traverse(*ray, &mut hit, |r, id| self.triangles[id].intersect(r))
-        {
-            return None;
-        }
-        let id = hit.primitive_id as usize;
-        let (instance, triangle) = self.owners[id];
-        let uv: Vec2 = self.triangles[id].compute_barycentric(ray);
+        let (id, t) = self.bvh.closest(ray)?;
+        let (instance, triangle) = self.owners[id as usize];
+        let uv: Vec2 = self.bvh.triangle(id as usize).compute_barycentric(ray);
         Some(Hit {
-            t: hit.t,
+            t,
             instance,
             triangle,
             uv,
         })
     }
 
-    /// Whether anything lies along `ray` within `[ray.tmin, ray.tmax]`.
+    /// Whether anything lies along `ray` with its `t` in `[ray.tmin, ray.tmax)`.
     pub fn occluded(&self, ray: &Ray) -> bool {
-        !self.triangles.is_empty()
-            && !self
-                .bvh
-                .ray_traverse_miss(*ray, |r, id| self.triangles[id].intersect(r))
+        self.bvh.occluded(ray)
     }
 }

@@ -54,9 +54,12 @@ pub fn sobol(index: u32, dim: usize, directions: &[[u32; BITS]; 4]) -> u32 {
     x
 }
 
-/// The first four Sobol dimensions as byte tables: `TABLES[d][k][b]` is the coordinate of the
-/// index `b << 8k`, so that, the generator being linear over GF(2), the coordinate of any index
-/// is the XOR of four lookups. 16 KiB, which stays in the L1 cache.
+/// The first four Sobol dimensions as byte tables in bit-reversed order on both sides:
+/// `TABLES[d][k][b]` is the reversed coordinate of the index whose reversed bits are
+/// `b << 8k`. The generator and bit reversal being linear over GF(2), the reversed coordinate
+/// of the index `reverse(y)` is the XOR of four lookups by the bytes of `y`, so a sample's
+/// Owen scrambles, which work on reversed bits, need no reversal between them. 16 KiB, which
+/// stays in the L1 cache.
 struct Tables([[[u32; 256]; 4]; 4]);
 
 fn tables() -> &'static Tables {
@@ -67,7 +70,7 @@ fn tables() -> &'static Tables {
         for (d, dim) in t.0.iter_mut().enumerate() {
             for (k, bytes) in dim.iter_mut().enumerate() {
                 for (b, x) in bytes.iter_mut().enumerate() {
-                    *x = sobol((b as u32) << (8 * k), d, &v);
+                    *x = sobol(((b as u32) << (8 * k)).reverse_bits(), d, &v).reverse_bits();
                 }
             }
         }
@@ -75,10 +78,10 @@ fn tables() -> &'static Tables {
     })
 }
 
-/// [`sobol`] by table lookups.
+/// `reverse(sobol(reverse(y)))` by table lookups.
 #[inline]
-fn sobol_fast(index: u32, dim: &[[u32; 256]; 4]) -> u32 {
-    let [b0, b1, b2, b3] = index.to_le_bytes();
+fn sobol_reversed(y: u32, dim: &[[u32; 256]; 4]) -> u32 {
+    let [b0, b1, b2, b3] = y.to_le_bytes();
     dim[0][b0 as usize] ^ dim[1][b1 as usize] ^ dim[2][b2 as usize] ^ dim[3][b3 as usize]
 }
 
@@ -145,9 +148,13 @@ impl PixelSampler {
             Some(seeds) => *seeds,
             None => group_seeds(self.key, group),
         };
-        let shuffled = owen_scramble(index, seeds[0]);
+        // `owen_scramble(sobol(owen_scramble(index, s0)), s)`, which is
+        // `reverse(lk(reverse(sobol(reverse(lk(reverse(index), s0)))), s))`, with the inner
+        // reversals folded into the tables.
+        let shuffled_reversed = laine_karras(index.reverse_bits(), seeds[0]);
         std::array::from_fn(|d| {
-            let x = owen_scramble(sobol_fast(shuffled, &t.0[d]), seeds[d + 1]);
+            let x = laine_karras(sobol_reversed(shuffled_reversed, &t.0[d]), seeds[d + 1])
+                .reverse_bits();
             // The top 24 bits, so the f32 is exact and below 1.
             (x >> 8) as f32 * (1.0 / 16_777_216.0)
         })
@@ -165,10 +172,29 @@ mod tests {
         for i in (0..4096u32).chain([u32::MAX, 0x8000_0001, 0x1234_5678, 0xdead_beef]) {
             for d in 0..4 {
                 assert_eq!(
-                    sobol_fast(i, &t.0[d]),
+                    sobol_reversed(i.reverse_bits(), &t.0[d]).reverse_bits(),
                     sobol(i, d, &v),
                     "index {i}, dim {d}"
                 );
+            }
+        }
+    }
+
+    #[test]
+    fn a_sample_is_the_scrambled_point_of_the_shuffled_index() {
+        let v = directions();
+        for key in [0u64, 7, 0xdead_beef_cafe] {
+            let sampler = PixelSampler::new(key);
+            for group in [0u32, 3, 8, 9, 40] {
+                let seeds = group_seeds(key, group);
+                for index in (0..300u32).chain([1 << 20, u32::MAX]) {
+                    let shuffled = owen_scramble(index, seeds[0]);
+                    let expected: [f32; 4] = std::array::from_fn(|d| {
+                        let x = owen_scramble(sobol(shuffled, d, &v), seeds[d + 1]);
+                        (x >> 8) as f32 * (1.0 / 16_777_216.0)
+                    });
+                    assert_eq!(sampler.get4(index, group), expected, "index {index}");
+                }
             }
         }
     }

@@ -27,7 +27,8 @@ type ChildRef = u32;
 const LEAF: u32 = 1 << 31;
 /// The most triangles a leaf holds: one block.
 const MAX_LEAF: u32 = 4;
-/// The most triangles a tree may hold: each leaf block takes four u32 slots.
+/// The most triangles a tree may hold: with at most one block per triangle, every slot
+/// (`4 * block + lane`) fits a u32 and every block index the 31 bits of a child reference.
 pub const MAX_TRIANGLES: usize = 1 << 30;
 /// `1 + 2 gamma(3)` with `gamma(n) = n eps / (1 - n eps)`, `eps` half an f32 ulp of 1.
 const EXIT_WIDENING: f32 = 1.0 + 2.0 * (3.0 * 5.960_464_5e-8) / (1.0 - 3.0 * 5.960_464_5e-8);

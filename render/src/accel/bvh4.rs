@@ -80,10 +80,9 @@ pub struct Bvh4 {
     nodes: Vec<Node4>,
     /// What the traversal starts from: the root node, a lone leaf, or [`EMPTY`].
     root: ChildRef,
-    /// The leaves' triangles.
+    /// The leaves' triangles; slot `4 * block + lane` is a lane of a block, the spare lanes
+    /// repeating the first.
     blocks: Vec<Tri4>,
-    /// Per slot (`4 * block + lane`): the triangle, the spare lanes repeating the first.
-    triangles: Vec<RtTriangle>,
     /// Per slot: the triangle's input index.
     order: Vec<u32>,
     /// Input triangles.
@@ -162,32 +161,29 @@ impl Bvh4 {
         }
         let bvh2 = build_bvh2_from_tris(tris, params, &mut Duration::default());
         let mut depth = 0;
-        let prims = &bvh2.primitive_indices;
-        tree.root = tree.collapse(&bvh2, tris, prims, 0, 1, &mut depth);
+        tree.root = tree.collapse(&bvh2, tris, 0, 1, &mut depth);
         tree.stack_len = 3 * depth + 1;
         tree
     }
 
-    /// The 4-wide subtree of `bvh2`'s node `id`, at `level` (the root's children are at 1);
-    /// `depth` keeps the deepest level with an inner node.
+    /// A tree over `count` triangles with nothing in it yet.
     fn empty(count: usize) -> Bvh4 {
         Bvh4 {
             nodes: Vec::new(),
             root: EMPTY,
             blocks: Vec::new(),
-            triangles: Vec::new(),
             order: Vec::new(),
             count,
             stack_len: 1,
         }
     }
 
-    /// `prims` is the binary tree's order of `tris`.
+    /// The 4-wide subtree of `bvh2`'s node `id` (built over `tris`), at `level` (the root is
+    /// at 1); `depth` keeps the deepest level with an inner node.
     fn collapse(
         &mut self,
         bvh2: &Bvh2,
         tris: &[Triangle],
-        prims: &[u32],
         id: usize,
         level: usize,
         depth: &mut usize,
@@ -195,7 +191,7 @@ impl Bvh4 {
         let node = &bvh2.nodes[id];
         if node.prim_count > 0 {
             let run = node.first_index as usize..(node.first_index + node.prim_count) as usize;
-            return self.leaf_run(tris, &prims[run], level, depth);
+            return self.leaf_run(tris, &bvh2.primitive_indices[run], level, depth);
         }
         // Open the inner child of largest area until four children are in hand: what the
         // binary tree's SAH put close together stays together.
@@ -220,7 +216,7 @@ impl Bvh4 {
         let index = self.nodes.len();
         self.nodes.push(Node4::empty());
         for (lane, &c) in children.iter().enumerate() {
-            let child = self.collapse(bvh2, tris, prims, c, level + 1, depth);
+            let child = self.collapse(bvh2, tris, c, level + 1, depth);
             let aabb = bvh2.nodes[c].aabb;
             self.nodes[index].set(lane, &aabb, child);
         }
@@ -244,9 +240,7 @@ impl Bvh4 {
                 .collect();
             self.blocks.push(Tri4::new(&rt));
             for k in 0..4 {
-                let k = if k < run.len() { k } else { 0 };
-                self.triangles.push(rt[k]);
-                self.order.push(run[k]);
+                self.order.push(run[if k < run.len() { k } else { 0 }]);
             }
             return LEAF | block;
         }
@@ -274,8 +268,8 @@ impl Bvh4 {
     }
 
     /// The triangle in slot `i`.
-    pub fn triangle(&self, i: usize) -> &RtTriangle {
-        &self.triangles[i]
+    pub fn triangle(&self, i: usize) -> RtTriangle {
+        self.blocks[i / 4].triangle(i % 4)
     }
 
     /// The slot of the nearest triangle along `ray` with its `t` in `[tmin, tmax)`, and `t`.

@@ -24,6 +24,10 @@ impl Vec3x4 {
         }
     }
 
+    fn lane(&self, k: usize) -> Vec3A {
+        Vec3A::new(self.x[k], self.y[k], self.z[k])
+    }
+
     fn gather(v: [Vec3A; 4]) -> Vec3x4 {
         Vec3x4 {
             x: Vec4::from_array(v.map(|p| p.x)),
@@ -98,6 +102,16 @@ impl Tri4 {
             e1: field(|t| t.e1),
             e2: field(|t| t.e2),
             ng: field(|t| t.ng),
+        }
+    }
+
+    /// The triangle in lane `k`, as it was given.
+    pub fn triangle(&self, k: usize) -> RtTriangle {
+        RtTriangle {
+            v0: self.v0.lane(k),
+            e1: self.e1.lane(k),
+            e2: self.e2.lane(k),
+            ng: self.ng.lane(k),
         }
     }
 

@@ -104,7 +104,12 @@ pub fn segmented_requests(
                 .into(),
         )
     })?;
-    let labels = segment(net, frame.rgb(), &estimator.device);
+    let labels = segment(
+        net,
+        estimator.weights.segmentation_scale(),
+        frame.rgb(),
+        &estimator.device,
+    );
     let objects = &estimator.weights.card.objects;
     Ok(split_instances(&labels, Some(frame.depth_mm()), options)?
         .into_iter()

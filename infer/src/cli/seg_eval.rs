@@ -74,7 +74,14 @@ pub fn run(args: SegEvalArgs) -> Result<()> {
         },
         progress: true,
     };
-    let report = evaluate_segmentation(net, &device, &weights.card.objects, &split, &options)?;
+    let report = evaluate_segmentation(
+        net,
+        weights.segmentation_scale(),
+        &device,
+        &weights.card.objects,
+        &split,
+        &options,
+    )?;
     let text = report.to_markdown();
     match &args.out {
         Some(path) => {

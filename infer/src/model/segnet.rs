@@ -48,9 +48,35 @@ pub struct SegNetConfig {
     /// BatchNorm momentum of the running statistics (PyTorch's convention; DenseFusion's 0.1).
     #[config(default = 0.1)]
     pub bn_momentum: f64,
+    /// Frames are resized by this factor before they go through the network, and the logits
+    /// are resized back to the frame's size: a network trained on frames resized by `s` (the
+    /// training run's `image_scale`) sees objects at the size it learnt them.
+    #[config(default = 1.0)]
+    pub input_scale: f64,
 }
 
 impl SegNetConfig {
+    /// Fields added after the first release; an older card gets their defaults, which are
+    /// what those networks were run with.
+    pub const ADDED_FIELDS: [&'static str; 1] = ["input_scale"];
+
+    /// Gives a serialised config written before [`Self::ADDED_FIELDS`] existed their defaults.
+    pub fn upgrade_json(config: &mut serde_json::Value) {
+        let defaults = serde_json::to_value(Self::new(2)).expect("config serialises");
+        scenes::io::fill_missing(config, &defaults, &Self::ADDED_FIELDS);
+    }
+
+    /// Checks what the types cannot: the input scale.
+    pub fn validate(&self) -> Result<(), String> {
+        if !(self.input_scale.is_finite() && self.input_scale > 0.0 && self.input_scale <= 4.0) {
+            return Err(format!(
+                "input_scale {}: expected a factor in (0, 4]",
+                self.input_scale
+            ));
+        }
+        Ok(())
+    }
+
     /// DenseFusion's SegNet (width 64, 29.46 M parameters for 22 classes).
     pub fn densefusion(num_classes: usize) -> Self {
         Self::new(num_classes)

@@ -188,9 +188,12 @@ impl PoseEstimator {
             vec![Err(NotEstimated::EmptyMask); objects.len()];
         // The segmentation runs once per frame, and only when an object has no hint.
         let labels = match &self.weights.segmentation {
-            Some(net) if objects.iter().any(|o| o.hint.is_none()) => {
-                Some(segment(net, frame.rgb(), &self.device))
-            }
+            Some(net) if objects.iter().any(|o| o.hint.is_none()) => Some(segment(
+                net,
+                self.weights.segmentation_scale(),
+                frame.rgb(),
+                &self.device,
+            )),
             _ => None,
         };
         let instance_hints = self.instance_hints(frame, objects, labels.as_ref());

@@ -201,11 +201,13 @@ pub fn selected_images(split: &BopSplit, options: &SegEvalOptions) -> Result<Vec
     Ok(images)
 }
 
-/// Segments every selected image of `split` with `net` on `device` and scores the label maps
+/// Segments every selected image of `split` with `net` on `device`, frames resized by
+/// `input_scale` (the card's [`crate::model::segnet::SegNetConfig::input_scale`]), and scores the label maps
 /// against the ground truth. `objects` is the class list (the model card's `objects`: label
 /// `k + 1` is `objects[k]`), and the network must have one class per object plus background.
 pub fn evaluate_segmentation(
     net: &SegNet,
+    input_scale: f64,
     device: &Device,
     objects: &[CardObject],
     split: &BopSplit,
@@ -220,7 +222,7 @@ pub fn evaluate_segmentation(
         )));
     }
     evaluate_split_with(split, objects, options, |frame| {
-        Ok(segment(net, &frame.rgb, device))
+        Ok(segment(net, input_scale, &frame.rgb, device))
     })
 }
 

@@ -18,6 +18,9 @@ pub mod instances;
 pub use instances::{InstanceOptions, InstanceRegion, split_instances};
 
 use burn::prelude::*;
+use burn::tensor::module::interpolate;
+use burn::tensor::ops::{InterpolateMode, InterpolateOptions};
+use image::imageops::{self, FilterType};
 use image::{GrayImage, RgbImage};
 
 use crate::error::{InferError, Result};
@@ -118,13 +121,25 @@ pub fn segnet_input(rgb: &RgbImage, device: &Device) -> Tensor<4> {
     Tensor::from_data(TensorData::new(data, [1, 3, ph, pw]), device)
 }
 
+/// `(w, h)` times `scale`, rounded, at least 1 pixel: the size a frame is resized to for a
+/// network of input scale `scale`, in training and in inference alike.
+pub fn scaled_size(w: u32, h: u32, scale: f64) -> (u32, u32) {
+    let s = |n: u32| ((f64::from(n) * scale).round() as u32).max(1);
+    (s(w), s(h))
+}
+
 /// Segments a whole frame: the class of highest logit at every pixel.
 ///
-/// The image is normalised and padded by [`segnet_input`], the logits are cropped back to the
-/// image, and the map has the image's size. Runs in inference mode whatever `net` and `device`
-/// are: `net.valid()` (BatchNorm on its running statistics) on `device` without autodiff, so
-/// no graph is built. Panics when the net has more than 256 classes (they would not fit `u8`).
-pub fn segment(net: &SegNet, rgb: &RgbImage, device: &Device) -> LabelMap {
+/// The image is resized by `input_scale` (the network's [`SegNetConfig::input_scale`];
+/// bilinear, as training resizes its frames), normalised and padded by [`segnet_input`]; the
+/// logits are cropped back to the resized image and resized bilinearly to the frame's size
+/// (half-pixel centres), so the map has the frame's size. Runs in inference mode whatever
+/// `net` and `device` are: `net.valid()` (BatchNorm on its running statistics) on `device`
+/// without autodiff, so no graph is built. Panics when the net has more than 256 classes
+/// (they would not fit `u8`).
+///
+/// [`SegNetConfig::input_scale`]: crate::model::segnet::SegNetConfig::input_scale
+pub fn segment(net: &SegNet, input_scale: f64, rgb: &RgbImage, device: &Device) -> LabelMap {
     let classes = net.num_classes();
     assert!(
         classes <= 256,
@@ -140,17 +155,41 @@ pub fn segment(net: &SegNet, rgb: &RgbImage, device: &Device) -> LabelMap {
     }
     let device = device.clone().without_autodiff();
     let net = net.valid();
-    let logits = net.forward(segnet_input(rgb, &device));
+    let (sw, sh) = scaled_size(w, h, input_scale);
+    let resized;
+    let input = if (sw, sh) == (w, h) {
+        rgb
+    } else {
+        resized = imageops::resize(rgb, sw, sh, FilterType::Triangle);
+        &resized
+    };
+    let logits =
+        net.forward(segnet_input(input, &device))
+            .slice(s![.., .., 0..sh as usize, 0..sw as usize]);
+    labels_from_logits(logits, w, h)
+}
+
+/// The label map of `width` x `height` pixels that the logits `[1, C, h', w']` of a resized
+/// frame give: the logits resized bilinearly to the frame (half-pixel centres, so frame pixel
+/// `u` reads them at `(u + 0.5) * w' / width - 0.5`, clamped at the edges, as PyTorch's
+/// `align_corners=False`), then the class of highest logit at every pixel.
+pub fn labels_from_logits(logits: Tensor<4>, width: u32, height: u32) -> LabelMap {
+    let [_, _, h, w] = logits.dims();
+    let logits = if (w, h) == (width as usize, height as usize) {
+        logits
+    } else {
+        interpolate(
+            logits,
+            InterpolateOptions::new(InterpolateMode::Bilinear)
+                .with_align_corners(false)
+                .with_output_size([height as usize, width as usize]),
+        )
+    };
     let labels = logits
-        .slice(s![.., .., 0..h as usize, 0..w as usize])
         .argmax(1)
         .into_data()
         .iter::<i64>()
         .map(|k| u8::try_from(k).expect("class index below 256"))
         .collect();
-    LabelMap {
-        width: w,
-        height: h,
-        labels,
-    }
+    LabelMap::new(width, height, labels).expect("the logits were resized to the frame")
 }

@@ -89,6 +89,7 @@ impl ModelCard {
             if let Some(estimator) = v.get_mut("estimator") {
                 crate::model::PoseNetConfig::upgrade_json(estimator);
             }
+            upgrade_segmentation(v);
         })?;
         card.validate(path)?;
         Ok(card)
@@ -141,6 +142,9 @@ impl ModelCard {
             if let Err(message) = refiner.validate() {
                 return fail("field \"refiner\".sites", message);
             }
+        }
+        if let Some(Err(message)) = self.segmentation.as_ref().map(SegNetConfig::validate) {
+            return fail("field \"segmentation\"", message);
         }
         if let Some(seg) = &self.segmentation
             && seg.num_classes != k + 1
@@ -224,6 +228,24 @@ pub fn random_init_card(catalogue: &scenes::Catalogue, num_points: usize) -> Mod
     card
 }
 
+/// A card written before the segmentation had an input scale: the scale its training run
+/// recorded (`provenance.training.segmentation.image_scale`, the size the network learnt its
+/// objects at), else 1.
+fn upgrade_segmentation(card: &mut serde_json::Value) {
+    let recorded = card
+        .pointer("/provenance/training/segmentation/image_scale")
+        .cloned();
+    let Some(seg) = card.get_mut("segmentation").filter(|s| s.is_object()) else {
+        return;
+    };
+    if let (Some(scale), Some(seg)) = (recorded, seg.as_object_mut())
+        && !seg.contains_key("input_scale")
+    {
+        seg.insert("input_scale".into(), scale);
+    }
+    SegNetConfig::upgrade_json(seg);
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -255,5 +277,55 @@ mod tests {
         // The same card as written loads unchanged.
         std::fs::write(&path, serde_json::to_string(&card).unwrap()).unwrap();
         assert_eq!(ModelCard::load(&path).unwrap(), card);
+    }
+
+    /// A card whose segmentation predates `input_scale` runs the network at the scale its
+    /// training recorded, else at the frame's size.
+    #[test]
+    fn an_older_segmentation_entry_takes_the_recorded_training_scale() {
+        let objects = vec![CardObject {
+            class_index: 0,
+            obj_id: 1,
+            name: "can".into(),
+            symmetric: false,
+        }];
+        let mut card = ModelCard::new(
+            PoseNetConfig::cpu(50, 1),
+            None,
+            objects,
+            Provenance::default(),
+        );
+        card.segmentation = Some(SegNetConfig::cpu(2).with_input_scale(0.5));
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("card.json");
+        let load_without_scale = |recorded: Option<f64>| {
+            let mut json = serde_json::to_value(&card).unwrap();
+            json["segmentation"]
+                .as_object_mut()
+                .unwrap()
+                .remove("input_scale");
+            if let Some(s) = recorded {
+                json["provenance"]["training"]["segmentation"] =
+                    serde_json::json!({"image_scale": s});
+            }
+            std::fs::write(&path, serde_json::to_string(&json).unwrap()).unwrap();
+            ModelCard::load(&path)
+                .unwrap()
+                .segmentation
+                .unwrap()
+                .input_scale
+        };
+        assert_eq!(load_without_scale(Some(0.25)), 0.25);
+        assert_eq!(load_without_scale(None), 1.0);
+        // A written scale wins, and a bad one is refused with the field named.
+        std::fs::write(&path, serde_json::to_string(&card).unwrap()).unwrap();
+        assert_eq!(ModelCard::load(&path).unwrap(), card);
+        card.segmentation = Some(SegNetConfig::cpu(2).with_input_scale(0.0));
+        std::fs::write(&path, serde_json::to_string(&card).unwrap()).unwrap();
+        let e = ModelCard::load(&path).unwrap_err().to_string();
+        assert!(
+            e.contains("segmentation") && e.contains("input_scale"),
+            "{e}"
+        );
     }
 }

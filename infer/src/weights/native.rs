@@ -101,6 +101,15 @@ pub struct Weights {
 }
 
 impl Weights {
+    /// The factor frames are resized by for the segmentation network (its card's
+    /// `input_scale`; 1 without a network).
+    pub fn segmentation_scale(&self) -> f64 {
+        self.card
+            .segmentation
+            .as_ref()
+            .map_or(1.0, |c| c.input_scale)
+    }
+
     /// Reads `dir/card.json` and the networks it names onto `device`.
     pub fn load(dir: &Path, device: &Device) -> Result<Self> {
         let card = ModelCard::load(&dir.join(CARD_FILE))?;

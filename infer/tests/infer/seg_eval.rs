@@ -34,7 +34,7 @@ fn seg_eval_on_a_rendered_split_counts_every_pixel_and_the_oracle_scores_perfect
     let options = SegEvalOptions::default();
 
     // The untrained network: every pixel of both images is counted once.
-    let report = evaluate_segmentation(net, &device, objects, &split, &options).unwrap();
+    let report = evaluate_segmentation(net, 1.0, &device, objects, &split, &options).unwrap();
     assert_eq!(report.images, 2);
     assert_eq!(report.counts.pixels, 2 * 160 * 120);
     assert_eq!(report.counts.truth.iter().sum::<u64>(), 2 * 160 * 120);
@@ -151,7 +151,7 @@ fn seg_eval_on_a_rendered_split_counts_every_pixel_and_the_oracle_scores_perfect
     let name = mask.file_name().unwrap().to_str().unwrap();
     assert!(err.contains(name), "{err}");
     // A network whose classes do not fit the class list is refused.
-    let err = evaluate_segmentation(net, &device, &objects[1..], &split, &options)
+    let err = evaluate_segmentation(net, 1.0, &device, &objects[1..], &split, &options)
         .unwrap_err()
         .to_string();
     assert!(err.contains("classes"), "{err}");

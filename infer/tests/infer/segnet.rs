@@ -7,7 +7,7 @@ use burn::tensor::module::max_pool2d_with_indices;
 use burn::tensor::ops::MaxPoolOptions;
 use image::{Rgb, RgbImage};
 use pam_infer::model::segnet::{SegNet, SegNetConfig, max_unpool2d};
-use pam_infer::segmentation::{LabelMap, segment, segnet_input};
+use pam_infer::segmentation::{LabelMap, labels_from_logits, segment, segnet_input};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -218,7 +218,7 @@ fn a_70x50_frame_gives_a_70x50_label_map_of_the_cropped_argmax() {
     let classes = 4;
     let net = seeded_net(&SegNetConfig::new(classes).with_width(4), 7, &device);
     let rgb = random_image(70, 50, 8);
-    let map = segment(&net, &rgb, &device);
+    let map = segment(&net, 1.0, &rgb, &device);
     assert_eq!((map.width, map.height, map.labels.len()), (70, 50, 3500));
 
     // An independent argmax over the padded logits, reading the top-left 50 x 70.
@@ -237,6 +237,55 @@ fn a_70x50_frame_gives_a_70x50_label_map_of_the_cropped_argmax() {
     }
 }
 
+/// A network of input scale 0.5 segments the frame resized to half its size (bilinear) and
+/// gives a map of the frame's size, read from those logits.
+#[test]
+fn a_half_scale_network_segments_the_frame_resized_to_half() {
+    let _rng = pam_infer::device_rng::lock();
+    let device = Device::default();
+    let net = seeded_net(&SegNetConfig::new(3).with_width(4), 21, &device);
+    let rgb = random_image(140, 100, 22);
+    let map = segment(&net, 0.5, &rgb, &device);
+    assert_eq!((map.width, map.height), (140, 100));
+    let small = image::imageops::resize(&rgb, 70, 50, image::imageops::FilterType::Triangle);
+    let logits = net
+        .valid()
+        .forward(segnet_input(&small, &device))
+        .slice(s![.., .., 0..50, 0..70]);
+    assert_eq!(map, labels_from_logits(logits, 140, 100));
+}
+
+/// Frame pixel `u` reads logits `[1, 2, 1, 10]` at `(u + 0.5) / 2 - 0.5` (half-pixel
+/// centres, edges clamped): for class 1 scoring `x - 1.8` against 0, the frame's first
+/// class-1 pixel is `u = 5` (`u = 4` with corner-aligned sampling, `4 * 9 / 19 = 1.89`); along
+/// the rows likewise.
+#[test]
+fn logits_are_resized_to_the_frame_at_pixel_centres() {
+    let device = Device::default();
+    let ramp = |threshold: f32| -> Vec<f32> { (0..10).map(|x| x as f32 - threshold).collect() };
+    let along_x = [vec![0.0; 10], ramp(1.8)].concat();
+    let logits = Tensor::<4>::from_data(TensorData::new(along_x, [1, 2, 1, 10]), &device);
+    let map = labels_from_logits(logits, 20, 3);
+    for v in 0..3 {
+        let row: Vec<u8> = (0..20).map(|u| map.get(u, v)).collect();
+        assert_eq!(row, [vec![0; 5], vec![1; 15]].concat(), "row {v}");
+    }
+    // Along the rows, class 1 scoring -(y - 0.3)(y - 9.1): rows 0 and 1 read it at 0 (clamped
+    // from -0.25) and 0.25, below 0; the last row reads row 9 (clamped from 9.25, where the
+    // extrapolated score would be below 0).
+    let bump: Vec<f32> = (0..10)
+        .map(|y| -(y as f32 - 0.3) * (y as f32 - 9.1))
+        .collect();
+    let along_y = [vec![0.0; 10], bump].concat();
+    let logits = Tensor::<4>::from_data(TensorData::new(along_y, [1, 2, 10, 1]), &device);
+    let map = labels_from_logits(logits, 1, 20);
+    let column: Vec<u8> = (0..20).map(|v| map.get(0, v)).collect();
+    assert_eq!(column, [vec![0; 2], vec![1; 18]].concat());
+    // The same size is the plain argmax.
+    let logits = Tensor::<4>::from_data(TensorData::new(ramp(1.8), [1, 1, 1, 10]), &device);
+    assert_eq!(labels_from_logits(logits, 10, 1).labels, vec![0; 10]);
+}
+
 #[test]
 fn same_seed_same_network_and_labels() {
     let _rng = pam_infer::device_rng::lock();
@@ -251,7 +300,10 @@ fn same_seed_same_network_and_labels() {
 
     let net = seeded_net(&config, 11, &device);
     let rgb = random_image(40, 33, 10);
-    assert_eq!(segment(&net, &rgb, &device), segment(&net, &rgb, &device));
+    assert_eq!(
+        segment(&net, 1.0, &rgb, &device),
+        segment(&net, 1.0, &rgb, &device)
+    );
 }
 
 #[test]
@@ -290,6 +342,6 @@ fn an_empty_frame_gives_an_empty_map() {
     let _rng = pam_infer::device_rng::lock();
     let device = Device::default();
     let net = seeded_net(&SegNetConfig::new(2).with_width(4), 14, &device);
-    let map = segment(&net, &RgbImage::new(0, 0), &device);
+    let map = segment(&net, 1.0, &RgbImage::new(0, 0), &device);
     assert_eq!((map.width, map.height, map.labels.len()), (0, 0, 0));
 }

@@ -62,7 +62,7 @@ pub fn run(args: SegArgs) -> Result<()> {
         args.objects.clone()
     };
     let mut config = match &args.config {
-        Some(path) => scenes::io::read_json(path)?,
+        Some(path) => scenes::io::read_json_upgraded(path, SegTrainingConfig::upgrade_json)?,
         None => SegTrainingConfig::preset(&args.preset, objects.len())?,
     };
     if let Some(e) = args.run.epochs {

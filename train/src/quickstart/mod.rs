@@ -294,6 +294,7 @@ pub fn run_quickstart(q: &Quickstart) -> Result<QuickstartReport> {
     })?;
     let segmentation = evaluate_segmentation(
         net,
+        estimator.weights.segmentation_scale(),
         &pam_infer::backend::cpu(),
         &estimator.weights.card.objects,
         &test,

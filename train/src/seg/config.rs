@@ -79,6 +79,9 @@ impl SegTrainingConfig {
     pub fn upgrade_json(config: &mut serde_json::Value) {
         let defaults = serde_json::to_value(Self::new(SegNetConfig::cpu(2))).expect("serialises");
         scenes::io::fill_missing(config, &defaults, &Self::ADDED_FIELDS);
+        if let Some(segnet) = config.get_mut("segnet") {
+            SegNetConfig::upgrade_json(segnet);
+        }
     }
 
     /// DenseFusion's vanilla segmentation (`vanilla_segmentation/train.py`): the full SegNet, Adam
@@ -92,10 +95,14 @@ impl SegTrainingConfig {
         )
     }
 
-    /// A few minutes on a CPU: the quarter-width SegNet on half-size frames, 3 epochs of 60
-    /// images, 20 validation images.
+    /// A few minutes on a CPU: the quarter-width SegNet on half-size frames, batches of 6,
+    /// 3 epochs of 60 images, 20 validation images. burn-flex computes a conv's weight
+    /// gradient as a convolution whose input channels are the batch, and takes a slower direct
+    /// path for 4 or fewer of them when the layer has at most 16 channels (the first and last
+    /// stages here): batches of 6 train 1.7x more frames a second than DenseFusion's 3.
     pub fn quick(num_objects: usize) -> Self {
         Self::new(SegNetConfig::cpu(num_objects + 1))
+            .with_batch_size(6)
             .with_epochs(3)
             .with_samples_per_epoch(Some(60))
             .with_val_samples(Some(20))
@@ -164,6 +171,16 @@ impl SegTrainingConfig {
             return fail(
                 "image_scale",
                 format!("{}: expected a factor in (0, 4]", self.image_scale),
+            );
+        }
+        if self.segnet.input_scale != 1.0 {
+            return fail(
+                "segnet.input_scale",
+                format!(
+                    "{}: expected 1 (training reads frames already resized by image_scale, and \
+                     the exported network's input_scale is the run's image_scale)",
+                    self.segnet.input_scale
+                ),
             );
         }
         let sigma = self.augment.pixel_noise_sigma;

@@ -14,7 +14,7 @@ use std::path::Path;
 use burn::prelude::*;
 use image::imageops::{self, FilterType};
 use image::{GrayImage, RgbImage};
-use pam_infer::segmentation::{LabelMap, segnet_input};
+use pam_infer::segmentation::{LabelMap, scaled_size, segnet_input};
 use rand::seq::SliceRandom;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -160,12 +160,6 @@ pub fn frame_sample(frame: &AnnotatedFrame, classes: &ClassMap, scale: f64) -> R
     let rgb = imageops::resize(&frame.rgb, sw, sh, FilterType::Triangle);
     let small = imageops::resize(&gray(&labels), sw, sh, FilterType::Nearest);
     SegSample::new(rgb, label_map_of(small))
-}
-
-/// `(w, h)` times `scale`, rounded, at least 1 pixel.
-pub fn scaled_size(w: u32, h: u32, scale: f64) -> (u32, u32) {
-    let s = |n: u32| ((f64::from(n) * scale).round() as u32).max(1);
-    (s(w), s(h))
 }
 
 fn gray(labels: &LabelMap) -> GrayImage {

@@ -253,7 +253,8 @@ impl Task for SegTask<'_> {
         let config = self.config;
         let export = SegExport {
             format: SEG_EXPORT_FORMAT.into(),
-            segnet: config.segnet.clone(),
+            // The network resizes frames as its training did.
+            segnet: config.segnet.clone().with_input_scale(config.image_scale),
             objects: self.record.objects.clone(),
             epoch: metrics.epoch,
             val_ce: metrics.val_ce,

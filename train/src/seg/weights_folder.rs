@@ -34,8 +34,7 @@ pub struct SegExport {
     pub val_ce: f64,
     /// Mean validation IoU of that epoch, background included, when any class had one.
     pub val_mean_iou: Option<f64>,
-    /// The factor frames were resized by in training (inference runs on whole frames, so a
-    /// network trained at another scale sees objects at another size).
+    /// The factor frames were resized by in training, and so `segnet.input_scale`.
     pub image_scale: f64,
     /// The run's seed.
     pub seed: u64,
@@ -55,7 +54,16 @@ pub fn write_export(dir: &Path, model: &SegNet, export: &SegExport) -> Result<()
 /// Reads and checks `dir/segmentation.json`.
 pub fn read_export(dir: &Path) -> Result<SegExport> {
     let path = dir.join(SEG_EXPORT_FILE);
-    let export: SegExport = scenes::io::read_json(&path)?;
+    // An export written before the SegNet had an input scale was trained at `image_scale`.
+    let export: SegExport = scenes::io::read_json_upgraded(&path, |v| {
+        let scale = v.get("image_scale").cloned();
+        if let (Some(scale), Some(segnet)) =
+            (scale, v.get_mut("segnet").and_then(|s| s.as_object_mut()))
+            && !segnet.contains_key("input_scale")
+        {
+            segnet.insert("input_scale".into(), scale);
+        }
+    })?;
     if export.format != SEG_EXPORT_FORMAT {
         return Err(TrainError::Config {
             file: path,
@@ -75,6 +83,13 @@ pub fn read_export(dir: &Path) -> Result<SegExport> {
                 export.segnet.num_classes,
                 export.objects.len()
             ),
+        });
+    }
+    if let Err(message) = export.segnet.validate() {
+        return Err(TrainError::Config {
+            file: path,
+            field: "segnet".into(),
+            message,
         });
     }
     Ok(export)

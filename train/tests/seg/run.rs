@@ -187,6 +187,22 @@ fn a_run_folder_keeps_its_config() {
     .unwrap_err()
     .to_string();
     assert!(err.contains("segnet.num_classes"), "{err}");
+    // The network's input scale is the export's business: a training config that sets it is
+    // refused, naming it.
+    let mut scaled = tiny_config(objects.len(), 1);
+    scaled.segnet = scaled.segnet.with_input_scale(0.5);
+    let err = run_seg_training_on(
+        &scaled,
+        &frames,
+        &frames,
+        &objects,
+        &out.path().join("y"),
+        false,
+        &device,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("segnet.input_scale"), "{err}");
 }
 
 #[test]
@@ -198,7 +214,9 @@ fn the_best_network_merges_into_a_weights_folder() {
     let device = Device::default();
     let out = tempfile::tempdir().unwrap();
     let run = out.path().join("run");
-    let config = tiny_config(objects.len(), 1).with_samples_per_epoch(Some(2));
+    let config = tiny_config(objects.len(), 1)
+        .with_samples_per_epoch(Some(2))
+        .with_image_scale(0.5);
     let summary =
         run_seg_training(&config, &split, &split, &objects, &run, false, &device).unwrap();
     assert_eq!(summary.best_epoch, Some(1));
@@ -246,7 +264,12 @@ fn the_best_network_merges_into_a_weights_folder() {
 
     export_into(&summary.best_dir, &weights).unwrap();
     let loaded = Weights::load(&weights, &device).unwrap();
-    assert_eq!(loaded.card.segmentation, Some(config.segnet.clone()));
+    // The network resizes frames as its training did.
+    assert_eq!(
+        loaded.card.segmentation,
+        Some(config.segnet.clone().with_input_scale(0.5))
+    );
+    assert_eq!(loaded.segmentation_scale(), 0.5);
     assert!(loaded.card.provenance.training.contains_key("segmentation"));
     assert!(loaded.segmentation.is_some());
     assert_eq!(
@@ -282,6 +305,18 @@ fn presets_carry_densefusions_numbers() {
             c
         );
     }
+    // Batches of more than 4 images: a batch of 4 or fewer sends the weight gradients of the
+    // 16-channel convs down burn-flex's small-channel direct convolution, 1.7x slower a frame.
+    assert!(quick.batch_size > 4);
+    // A config.json written before the SegNet had an input scale reads with scale 1.
+    let mut old = serde_json::to_value(&quick).unwrap();
+    old["segnet"].as_object_mut().unwrap().remove("input_scale");
+    assert!(serde_json::from_value::<SegTrainingConfig>(old.clone()).is_err());
+    SegTrainingConfig::upgrade_json(&mut old);
+    assert_eq!(
+        serde_json::from_value::<SegTrainingConfig>(old).unwrap(),
+        quick
+    );
     // DenseFusion jitters its segmentation frames; the CPU preset does not.
     assert!(df.augment.color_jitter && !quick.augment.color_jitter);
 }

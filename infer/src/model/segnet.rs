@@ -34,6 +34,16 @@ fn stage_width(width: usize, s: usize) -> usize {
     width << s.min(3)
 }
 
+/// A resize factor for frames, as [`SegNetConfig::input_scale`] and a training run's
+/// `image_scale` take: finite, in `(0, 4]`; the error says what it got.
+pub fn check_scale(scale: f64) -> Result<(), String> {
+    if scale.is_finite() && scale > 0.0 && scale <= 4.0 {
+        Ok(())
+    } else {
+        Err(format!("{scale}: expected a factor in (0, 4]"))
+    }
+}
+
 /// Configuration of a [`SegNet`]. The defaults are DenseFusion's.
 #[derive(Config, Debug, PartialEq)]
 pub struct SegNetConfig {
@@ -66,15 +76,23 @@ impl SegNetConfig {
         scenes::io::fill_missing(config, &defaults, &Self::ADDED_FIELDS);
     }
 
+    /// [`Self::upgrade_json`] for a network whose file recorded the scale it was trained at
+    /// (`trained_at`, a training run's `image_scale`): a missing `input_scale` is that scale.
+    pub fn upgrade_json_trained_at(
+        config: &mut serde_json::Value,
+        trained_at: Option<serde_json::Value>,
+    ) {
+        if let (Some(scale), Some(fields)) = (trained_at, config.as_object_mut())
+            && !fields.contains_key("input_scale")
+        {
+            fields.insert("input_scale".into(), scale);
+        }
+        Self::upgrade_json(config);
+    }
+
     /// Checks what the types cannot: the input scale.
     pub fn validate(&self) -> Result<(), String> {
-        if !(self.input_scale.is_finite() && self.input_scale > 0.0 && self.input_scale <= 4.0) {
-            return Err(format!(
-                "input_scale {}: expected a factor in (0, 4]",
-                self.input_scale
-            ));
-        }
-        Ok(())
+        check_scale(self.input_scale).map_err(|message| format!("input_scale {message}"))
     }
 
     /// DenseFusion's SegNet (width 64, 29.46 M parameters for 22 classes).

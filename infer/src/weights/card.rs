@@ -235,15 +235,9 @@ fn upgrade_segmentation(card: &mut serde_json::Value) {
     let recorded = card
         .pointer("/provenance/training/segmentation/image_scale")
         .cloned();
-    let Some(seg) = card.get_mut("segmentation").filter(|s| s.is_object()) else {
-        return;
-    };
-    if let (Some(scale), Some(seg)) = (recorded, seg.as_object_mut())
-        && !seg.contains_key("input_scale")
-    {
-        seg.insert("input_scale".into(), scale);
+    if let Some(seg) = card.get_mut("segmentation").filter(|s| s.is_object()) {
+        SegNetConfig::upgrade_json_trained_at(seg, recorded);
     }
-    SegNetConfig::upgrade_json(seg);
 }
 
 #[cfg(test)]

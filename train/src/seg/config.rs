@@ -5,7 +5,7 @@
 use std::path::Path;
 
 use burn::prelude::*;
-use pam_infer::model::segnet::SegNetConfig;
+use pam_infer::model::segnet::{SegNetConfig, check_scale};
 
 use crate::error::TrainError;
 
@@ -167,11 +167,8 @@ impl SegTrainingConfig {
         if self.val_samples == Some(0) {
             return fail("val_samples", "0: expected at least 1".into());
         }
-        if !(self.image_scale.is_finite() && self.image_scale > 0.0 && self.image_scale <= 4.0) {
-            return fail(
-                "image_scale",
-                format!("{}: expected a factor in (0, 4]", self.image_scale),
-            );
+        if let Err(message) = check_scale(self.image_scale) {
+            return fail("image_scale", message);
         }
         if self.segnet.input_scale != 1.0 {
             return fail(

@@ -56,12 +56,9 @@ pub fn read_export(dir: &Path) -> Result<SegExport> {
     let path = dir.join(SEG_EXPORT_FILE);
     // An export written before the SegNet had an input scale was trained at `image_scale`.
     let export: SegExport = scenes::io::read_json_upgraded(&path, |v| {
-        let scale = v.get("image_scale").cloned();
-        if let (Some(scale), Some(segnet)) =
-            (scale, v.get_mut("segnet").and_then(|s| s.as_object_mut()))
-            && !segnet.contains_key("input_scale")
-        {
-            segnet.insert("input_scale".into(), scale);
+        let trained_at = v.get("image_scale").cloned();
+        if let Some(segnet) = v.get_mut("segnet") {
+            SegNetConfig::upgrade_json_trained_at(segnet, trained_at);
         }
     })?;
     if export.format != SEG_EXPORT_FORMAT {

@@ -308,6 +308,17 @@ fn presets_carry_densefusions_numbers() {
     // Batches of more than 4 images: a batch of 4 or fewer sends the weight gradients of the
     // 16-channel convs down burn-flex's small-channel direct convolution, 1.7x slower a frame.
     assert!(quick.batch_size > 4);
+    // A scale outside (0, 4] is refused, naming the field.
+    let err = quick
+        .clone()
+        .with_image_scale(0.0)
+        .validate(Path::new("config.json"), 13)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("image_scale") && err.contains("(0, 4]"),
+        "{err}"
+    );
     // A config.json written before the SegNet had an input scale reads with scale 1.
     let mut old = serde_json::to_value(&quick).unwrap();
     old["segnet"].as_object_mut().unwrap().remove("input_scale");

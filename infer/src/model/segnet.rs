@@ -23,6 +23,8 @@ use burn::tensor::activation::relu;
 use burn::tensor::module::max_pool2d_with_indices;
 use burn::tensor::ops::MaxPoolOptions;
 
+use super::conv::conv2d;
+
 /// Convs per encoder stage (the decoder mirrors them), as in SegNet / DenseFusion.
 const STAGE_DEPTHS: [usize; 5] = [2, 2, 3, 3, 3];
 
@@ -175,7 +177,7 @@ pub struct ConvBnRelu {
 
 impl ConvBnRelu {
     pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
-        relu(self.bn.forward(self.conv.forward(x)))
+        relu(self.bn.forward(conv2d(&self.conv, x)))
     }
 }
 
@@ -223,7 +225,7 @@ impl SegNet {
                 x = block.forward(x);
             }
         }
-        self.logits.forward(x)
+        conv2d(&self.logits, x)
     }
 
     /// Output classes, background included.

@@ -252,7 +252,10 @@ fn a_segnet_step_on_wgpu_matches_flex() {
         .collect();
     assert_close("SegNet logits", &logits[0], &logits[1], 1e-4);
 
-    let stats: Vec<_> = trainers.iter_mut().map(|t| t.step(&samples)).collect();
+    let stats: Vec<_> = trainers
+        .iter_mut()
+        .map(|t| t.step(&samples, 1e-3))
+        .collect();
     let (la, lb) = (stats[0].loss_sum, stats[1].loss_sum);
     assert!(((la - lb) / la).abs() <= 1e-4, "loss: flex {la}, wgpu {lb}");
     // A pixel whose two best classes are within rounding may flip.

@@ -13,9 +13,12 @@ pub const EXAMPLES: &str = "Examples:
   # the quick SegNet, added to a pose run's weights (pam-infer then segments frames itself)
   pam-train seg --data D/train_pbr --val V/train_pbr --objects 6,7,8 --out runs/demo-seg \\
                 --into runs/demo/best
-  # the acceptance recipe of docs/benchmarks.md: class-balanced, Adam 1e-3, 10 x 180 images
+  # the acceptance recipe of docs/benchmarks.md: the quick preset, 20 epochs of 650 crops
   pam-train seg --data D/train_pbr --val V/test --objects 6,7,8 --out runs/seg \\
-                --balance-classes --learning-rate 1e-3 --epochs 10 --samples-per-epoch 180";
+                --epochs 20 --samples-per-epoch 650
+  # larger crops than the preset's 160x128, the rate falling to 0 along a half cosine
+  pam-train seg --data D/train_pbr --val V/test --objects 6,7,8 --out runs/seg-wide \\
+                --train-crop 224,160 --cosine-decay";
 
 #[derive(clap::Args, Debug)]
 pub struct SegArgs {
@@ -47,6 +50,14 @@ pub struct SegArgs {
     /// Weight the classes by median frequency balancing instead of every pixel alike.
     #[arg(long)]
     pub balance_classes: bool,
+    /// Train on crops of WIDTH,HEIGHT pixels (multiples of 32) of the resized frames, at seeded
+    /// random positions (overrides the preset's `train_crop`); validation sees whole frames.
+    #[arg(long, value_delimiter = ',', num_args = 2, value_names = ["WIDTH", "HEIGHT"])]
+    pub train_crop: Option<Vec<u32>>,
+    /// Let the learning rate fall along a half cosine to 0 at the run's last step (overrides
+    /// the preset's constant rate).
+    #[arg(long)]
+    pub cosine_decay: bool,
     /// Add the best network to this pam-infer weights folder (its card gets the decoder).
     #[arg(long)]
     pub into: Option<PathBuf>,
@@ -79,6 +90,12 @@ pub fn run(args: SegArgs) -> Result<()> {
     }
     if args.balance_classes {
         config.balance_classes = true;
+    }
+    if args.cosine_decay {
+        config.cosine_decay = true;
+    }
+    if let Some(crop) = &args.train_crop {
+        config.train_crop = Some([crop[0], crop[1]]);
     }
     let device = pam_infer::backend::device(args.run.device.as_deref())?.autodiff();
     let summary = run_seg_training(

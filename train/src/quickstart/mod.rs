@@ -81,10 +81,10 @@ impl Quickstart {
     }
 }
 
-/// The quickstart segmentation's epochs and images per epoch: `quick` SegNet at half the image
-/// size, about 4 minutes on 2 cores.
+/// The quickstart segmentation's epochs and images per epoch: the `quick` SegNet on 160x128
+/// crops of half-size frames, about 3 minutes on 2 cores.
 pub const SEG_EPOCHS: usize = 4;
-pub const SEG_SAMPLES_PER_EPOCH: usize = 60;
+pub const SEG_SAMPLES_PER_EPOCH: usize = 200;
 
 /// What the quickstart produced.
 #[derive(Debug, Clone)]

@@ -5,7 +5,7 @@
 use std::path::Path;
 
 use burn::prelude::*;
-use pam_infer::model::segnet::{SegNetConfig, check_scale};
+use pam_infer::model::segnet::{SEGNET_INPUT_MULTIPLE, SegNetConfig, check_scale};
 
 use crate::error::TrainError;
 
@@ -68,12 +68,26 @@ pub struct SegTrainingConfig {
     /// objects, a few percent of the pixels, are learnt as soon as the background.
     #[config(default = false)]
     pub balance_classes: bool,
+    /// Training samples are cut to this `[width, height]` at a seeded uniform position, after
+    /// the resize by `image_scale` and before the augmentations; both multiples of 32, so that
+    /// the network computes no padding. A step then costs a fraction of a whole frame's, and
+    /// the fully convolutional network still segments whole frames (validation and inference
+    /// see whole frames). A side longer than the resized frame keeps the frame's. `None`: whole
+    /// frames (DenseFusion).
+    #[config(default = "None")]
+    pub train_crop: Option<[u32; 2]>,
+    /// The learning rate falls along a half cosine, from `learning_rate` at the run's first
+    /// step to 0 after its last image (SGDR without restarts, Loshchilov and Hutter 2017), and
+    /// is constant when false (DenseFusion). A resumed run takes the rate where it stopped.
+    #[config(default = false)]
+    pub cosine_decay: bool,
 }
 
 impl SegTrainingConfig {
     /// Fields added after the first release; an older `config.json` gets their defaults,
     /// which are what those runs did.
-    pub const ADDED_FIELDS: [&'static str; 1] = ["balance_classes"];
+    /// (`train_crop`, an `Option`, reads as `None` when missing without this.)
+    pub const ADDED_FIELDS: [&'static str; 2] = ["balance_classes", "cosine_decay"];
 
     /// Gives a serialised config written before [`Self::ADDED_FIELDS`] existed their defaults.
     pub fn upgrade_json(config: &mut serde_json::Value) {
@@ -95,18 +109,21 @@ impl SegTrainingConfig {
         )
     }
 
-    /// A few minutes on a CPU: the quarter-width SegNet on half-size frames, batches of 6,
-    /// 3 epochs of 60 images, 20 validation images. burn-flex computes a conv's weight
-    /// gradient as a convolution whose input channels are the batch, and takes a slower direct
-    /// path for 4 or fewer of them when the layer has at most 16 channels (the first and last
-    /// stages here): batches of 6 train 1.7x more frames a second than DenseFusion's 3.
+    /// A few minutes on a CPU: the quarter-width SegNet on 160x128 crops of half-size frames,
+    /// Adam 1e-3 (DenseFusion's 1e-4 moves too little in a few minutes), batches of 6, 3
+    /// epochs of 200 crops, 20 validation images. A crop has a quarter of a 320x240 frame's
+    /// pixels (a fifth of the padded 320x256 the network computes), and trains 4x more images a
+    /// second; batches of 6 train 1.2x more frames a second than DenseFusion's 3
+    /// (docs/benchmarks.md#training-speed).
     pub fn quick(num_objects: usize) -> Self {
         Self::new(SegNetConfig::cpu(num_objects + 1))
+            .with_learning_rate(1e-3)
             .with_batch_size(6)
             .with_epochs(3)
-            .with_samples_per_epoch(Some(60))
+            .with_samples_per_epoch(Some(200))
             .with_val_samples(Some(20))
             .with_image_scale(0.5)
+            .with_train_crop(Some([160, 128]))
     }
 
     /// A preset by name (`densefusion`, `quick`).
@@ -118,6 +135,15 @@ impl SegTrainingConfig {
                 "segmentation preset `{other}`: expected `densefusion` or `quick`"
             ))),
         }
+    }
+
+    /// The learning rate of the step that follows `done` of the run's `total` training images.
+    pub fn learning_rate_at(&self, done: usize, total: usize) -> f64 {
+        if !self.cosine_decay || total == 0 {
+            return self.learning_rate;
+        }
+        let progress = (done as f64 / total as f64).min(1.0);
+        self.learning_rate * 0.5 * (1.0 + (std::f64::consts::PI * progress).cos())
     }
 
     /// Checks the config against itself and the run's `num_objects`; `file` is where it came
@@ -179,6 +205,17 @@ impl SegTrainingConfig {
                     self.segnet.input_scale
                 ),
             );
+        }
+        if let Some([w, h]) = self.train_crop {
+            let multiple = SEGNET_INPUT_MULTIPLE as u32;
+            if w == 0 || h == 0 || w % multiple != 0 || h % multiple != 0 {
+                return fail(
+                    "train_crop",
+                    format!(
+                        "[{w}, {h}]: expected a positive [width, height], both multiples of {multiple}"
+                    ),
+                );
+            }
         }
         let sigma = self.augment.pixel_noise_sigma;
         if !(sigma.is_finite() && sigma >= 0.0) {

@@ -202,6 +202,26 @@ pub fn augment(sample: &mut SegSample, aug: &SegAugmentConfig, rng: &mut ChaCha8
     }
 }
 
+/// `sample` cut to `[width, height]` (each side at most the sample's own) at a position
+/// drawn uniformly from every position where the window fits, with `rng`; image and labels
+/// are cut together.
+pub fn random_crop(
+    sample: &SegSample,
+    [width, height]: [u32; 2],
+    rng: &mut ChaCha8Rng,
+) -> SegSample {
+    let (w, h) = sample.size();
+    let (cw, ch) = (width.min(w), height.min(h));
+    let x = rng.random_range(0..=w - cw);
+    let y = rng.random_range(0..=h - ch);
+    let rgb = imageops::crop_imm(&sample.rgb, x, y, cw, ch).to_image();
+    let labels = imageops::crop_imm(&gray(&sample.labels), x, y, cw, ch).to_image();
+    SegSample {
+        rgb,
+        labels: label_map_of(labels),
+    }
+}
+
 /// What a random stream is for; part of its seed.
 #[derive(Debug, Clone, Copy)]
 #[repr(u64)]
@@ -214,6 +234,8 @@ pub enum Stream {
     Device = 3,
     /// The validation subset.
     Validation = 4,
+    /// Where a training sample is cut ([`random_crop`]).
+    Crop = 5,
 }
 
 /// The seed of stream `stream` for `(a, b)` (epoch, sample) under the run's `seed`:

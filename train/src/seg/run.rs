@@ -17,8 +17,8 @@ use burn::prelude::*;
 use super::balance::median_frequency_weights;
 use super::config::SegTrainingConfig;
 use super::data::{
-    SegFrames, SegSample, Stream, augment, epoch_order, frame_sample, stream_rng, stream_seed,
-    validation_subset,
+    SegFrames, SegSample, Stream, augment, epoch_order, frame_sample, random_crop, stream_rng,
+    stream_seed, validation_subset,
 };
 use super::labels::ClassMap;
 use super::summary::{SegEpochMetrics, SegRunSummary};
@@ -139,6 +139,8 @@ struct SegTask<'a> {
 struct SegTrained {
     stats: StepStats,
     images: usize,
+    /// The learning rate of the epoch's last step.
+    learning_rate: f64,
 }
 
 impl Task for SegTask<'_> {
@@ -168,6 +170,10 @@ impl Task for SegTask<'_> {
             config.seed,
             epoch,
         );
+        // Every epoch visits as many images, so the run's images so far follow from the epoch.
+        let total = config.epochs * order.len();
+        let before = (epoch - 1) * order.len();
+        let mut learning_rate = config.learning_rate;
         let mut stats = StepStats::default();
         for (b, chunk) in order.chunks(config.batch_size).enumerate() {
             let first = b * config.batch_size;
@@ -178,12 +184,17 @@ impl Task for SegTask<'_> {
                     let frame = self.train.frame(i)?;
                     let mut sample = frame_sample(&frame, &self.classes, config.image_scale)?;
                     let pos = (first + j) as u64;
+                    if let Some(size) = config.train_crop {
+                        let mut rng = stream_rng(config.seed, Stream::Crop, epoch as u64, pos);
+                        sample = random_crop(&sample, size, &mut rng);
+                    }
                     let mut rng = stream_rng(config.seed, Stream::Augment, epoch as u64, pos);
                     augment(&mut sample, &config.augment, &mut rng);
                     Ok(sample)
                 })
                 .collect::<Result<Vec<SegSample>>>()?;
-            stats.add(self.trainer.step(&samples));
+            learning_rate = config.learning_rate_at(before + first, total);
+            stats.add(self.trainer.step(&samples, learning_rate));
             bar.inc(chunk.len() as u64);
             let rate = (first + chunk.len()) as f64 / started.elapsed().as_secs_f64();
             bar.set_message(format!(
@@ -195,6 +206,7 @@ impl Task for SegTask<'_> {
         Ok(SegTrained {
             stats,
             images: order.len(),
+            learning_rate,
         })
     }
 
@@ -244,7 +256,7 @@ impl Task for SegTask<'_> {
             images: trained.images,
             seconds: timing.seconds,
             images_per_s: trained.images as f64 / timing.train_seconds,
-            learning_rate: self.config.learning_rate,
+            learning_rate: trained.learning_rate,
             best,
         }
     }

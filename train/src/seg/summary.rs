@@ -27,6 +27,7 @@ pub struct SegEpochMetrics {
     pub seconds: f64,
     /// Training images per second.
     pub images_per_s: f64,
+    /// The learning rate of the epoch's last step.
     pub learning_rate: f64,
     /// The lowest validation cross-entropy so far (exported to `best/`).
     pub best: bool,

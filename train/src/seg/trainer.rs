@@ -91,10 +91,10 @@ impl SegTrainer {
         &self.device
     }
 
-    /// One Adam step on the mean cross-entropy over every pixel of `samples` (one batch; see
-    /// [`SegTrainingConfig::batch_size`] for images of several sizes). Returns the loss and
-    /// accuracy before the step.
-    pub fn step(&mut self, samples: &[SegSample]) -> StepStats {
+    /// One Adam step at `learning_rate` on the mean cross-entropy over every pixel of `samples`
+    /// (one batch; see [`SegTrainingConfig::batch_size`] for images of several sizes). Returns
+    /// the loss and accuracy before the step.
+    pub fn step(&mut self, samples: &[SegSample], learning_rate: f64) -> StepStats {
         assert!(!samples.is_empty(), "a step needs at least one sample");
         let batches = to_batches(samples, &self.device);
         let pixels: usize = batches.iter().map(|b| b.pixels()).sum();
@@ -138,7 +138,7 @@ impl SegTrainer {
         };
         let grads = GradientsParams::from_grads(loss.backward(), &self.model);
         let model = self.model.clone();
-        self.model = self.optim.step(self.config.learning_rate, model, grads);
+        self.model = self.optim.step(learning_rate, model, grads);
         StepStats {
             loss_sum: mean * pixels as f64,
             samples: pixels as u64,

@@ -7,7 +7,7 @@ use image::{Rgb, RgbImage};
 use pam_infer::segmentation::LabelMap;
 use pam_train::seg::SegAugmentConfig;
 use pam_train::seg::data::{
-    SegSample, Stream, augment, epoch_order, stream_rng, to_batches, validation_subset,
+    SegSample, Stream, augment, epoch_order, random_crop, stream_rng, to_batches, validation_subset,
 };
 
 #[test]
@@ -89,6 +89,41 @@ fn flips_move_image_and_labels_together_and_take_all_four_forms() {
         &mut stream_rng(1, Stream::Augment, 1, 0),
     );
     assert_eq!(off, original);
+}
+
+/// A crop cuts image and labels at one position, reaches every position where it fits, is
+/// the same for the same stream, and keeps a side the sample is too small for whole.
+#[test]
+fn crops_cut_image_and_labels_together_at_every_position() {
+    let (w, h) = (7u32, 5u32);
+    let original = coded_sample(w, h);
+    let mut corners = BTreeSet::new();
+    for pos in 0..200 {
+        let mut rng = stream_rng(3, Stream::Crop, 1, pos);
+        let c = random_crop(&original, [4, 2], &mut rng);
+        assert_eq!(c.size(), (4, 2));
+        let src = u32::from(c.rgb.get_pixel(0, 0).0[1]);
+        let (x, y) = (src % w, src / w);
+        corners.insert((x, y));
+        for v in 0..2 {
+            for u in 0..4 {
+                assert_eq!(c.rgb.get_pixel(u, v), original.rgb.get_pixel(x + u, y + v));
+                assert_eq!(c.labels.get(u, v), original.labels.get(x + u, y + v));
+            }
+        }
+        let again = random_crop(&original, [4, 2], &mut stream_rng(3, Stream::Crop, 1, pos));
+        assert_eq!(again, c, "seeded");
+    }
+    // (7 - 4 + 1) x (5 - 2 + 1) positions, each reached.
+    assert_eq!(corners.len(), 16, "{corners:?}");
+    let tall = random_crop(&original, [4, 64], &mut stream_rng(3, Stream::Crop, 1, 0));
+    assert_eq!(
+        tall.size(),
+        (4, h),
+        "a side longer than the sample keeps the sample's"
+    );
+    let whole = random_crop(&original, [64, 64], &mut stream_rng(3, Stream::Crop, 1, 0));
+    assert_eq!(whole, original);
 }
 
 /// ColorJitter changes the colours and never the labels; the same stream gives the same image.

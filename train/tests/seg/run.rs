@@ -1,5 +1,5 @@
 //! Whole runs on a tiny rendered dataset: resuming gives the network of an uninterrupted
-//! run, the config guards a run folder, and the best network merges into a pam-infer weights
+//! run (training on seeded crops), the config guards a run folder, and the best network merges into a pam-infer weights
 //! folder.
 
 use std::path::Path;
@@ -24,6 +24,11 @@ fn tiny_config(objects: usize, epochs: usize) -> SegTrainingConfig {
         .with_val_samples(Some(2))
         .with_seed(21)
         .with_augment(pam_train::seg::SegAugmentConfig::new().with_pixel_noise_sigma(3.0))
+}
+
+/// [`tiny_config`] training on 32x32 crops of the 80x60 frames.
+fn cropped(objects: usize, epochs: usize) -> SegTrainingConfig {
+    tiny_config(objects, epochs).with_train_crop(Some([32, 32]))
 }
 
 fn checkpoint_net(run: &Path, epoch: usize) -> Vec<u8> {
@@ -55,7 +60,7 @@ fn a_resumed_run_ends_where_an_uninterrupted_one_does() {
     let (a, b) = (runs.path().join("a"), runs.path().join("b"));
 
     let whole = run_seg_training(
-        &tiny_config(objects.len(), 3),
+        &cropped(objects.len(), 3),
         &split,
         &split,
         &objects,
@@ -65,7 +70,7 @@ fn a_resumed_run_ends_where_an_uninterrupted_one_does() {
     )
     .unwrap();
     let part = run_seg_training_on(
-        &tiny_config(objects.len(), 2),
+        &cropped(objects.len(), 2),
         &frames,
         &frames,
         &objects,
@@ -76,7 +81,7 @@ fn a_resumed_run_ends_where_an_uninterrupted_one_does() {
     .unwrap();
     assert_eq!(part.epochs.len(), 2);
     let resumed = run_seg_training_on(
-        &tiny_config(objects.len(), 3),
+        &cropped(objects.len(), 3),
         &frames,
         &frames,
         &objects,
@@ -130,7 +135,7 @@ fn a_resumed_run_ends_where_an_uninterrupted_one_does() {
     }
     // Resuming a finished run trains nothing more.
     let again = run_seg_training_on(
-        &tiny_config(objects.len(), 3),
+        &cropped(objects.len(), 3),
         &frames,
         &frames,
         &objects,
@@ -141,6 +146,76 @@ fn a_resumed_run_ends_where_an_uninterrupted_one_does() {
     .unwrap();
     assert_eq!(again.epochs, resumed.epochs);
     assert!(checkpoint_net(&b, 3) == checkpoint_net(&a, 3));
+    // The crops reach the network: on whole frames the same run ends elsewhere.
+    let c = runs.path().join("c");
+    run_seg_training_on(
+        &tiny_config(objects.len(), 3),
+        &frames,
+        &frames,
+        &objects,
+        &c,
+        false,
+        &device,
+    )
+    .unwrap();
+    assert!(checkpoint_net(&c, 3) != checkpoint_net(&a, 3));
+}
+
+/// A run whose rate decays along the cosine, killed after its second epoch (its last
+/// checkpoint removed) and resumed, ends with the uninterrupted run's network and rates.
+#[test]
+fn a_killed_cosine_run_resumes_on_its_schedule() {
+    let _turn = lock_device_rng();
+    let data = tempfile::tempdir().unwrap();
+    let objects = render_tiny(data.path(), 2, 5);
+    let frames = SegFrames::open_bop(&data.path().join("train_pbr")).unwrap();
+    let device = Device::default();
+    let runs = tempfile::tempdir().unwrap();
+    let (a, b) = (runs.path().join("a"), runs.path().join("b"));
+    let config = cropped(objects.len(), 3).with_cosine_decay(true);
+    let train = |dir: &Path, resume: bool| {
+        run_seg_training_on(&config, &frames, &frames, &objects, dir, resume, &device).unwrap()
+    };
+    let whole = train(&a, false);
+    // The rate falls along the cosine: 3 images an epoch in steps of 2, so each epoch's last
+    // step starts after 2 of its images, of the run's 9.
+    for m in &whole.epochs {
+        let expected = config.learning_rate_at((m.epoch - 1) * 3 + 2, 9);
+        assert_eq!(m.learning_rate, expected, "epoch {}", m.epoch);
+    }
+    assert!(
+        whole
+            .epochs
+            .windows(2)
+            .all(|w| w[1].learning_rate < w[0].learning_rate)
+    );
+    copy_dir(&a, &b);
+    std::fs::remove_dir_all(b.join("checkpoints/epoch-0003")).unwrap();
+    let resumed = train(&b, true);
+    assert!(
+        checkpoint_net(&a, 3) == checkpoint_net(&b, 3),
+        "the resumed run's network differs from the uninterrupted run's"
+    );
+    assert_eq!(resumed.epochs.len(), 3);
+    for (x, y) in whole.epochs.iter().zip(&resumed.epochs) {
+        assert_eq!(x.learning_rate, y.learning_rate);
+        assert_eq!(x.train_ce, y.train_ce);
+        assert_eq!(x.val_ce, y.val_ce);
+        assert_eq!(x.val_iou, y.val_iou);
+    }
+}
+
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for entry in std::fs::read_dir(from).unwrap() {
+        let entry = entry.unwrap();
+        let target = to.join(entry.file_name());
+        if entry.file_type().unwrap().is_dir() {
+            copy_dir(&entry.path(), &target);
+        } else {
+            std::fs::copy(entry.path(), target).unwrap();
+        }
+    }
 }
 
 #[test]
@@ -305,9 +380,13 @@ fn presets_carry_densefusions_numbers() {
             c
         );
     }
-    // Batches of more than 4 images: a batch of 4 or fewer sends the weight gradients of the
-    // 16-channel convs down burn-flex's small-channel direct convolution, 1.7x slower a frame.
-    assert!(quick.batch_size > 4);
+    // Batches of 6: 1.2x the frames a second of DenseFusion's 3 on the CPU.
+    assert_eq!(quick.batch_size, 6);
+    // The CPU preset trains on crops a quarter of a half-size 640x480 frame; DenseFusion on
+    // whole frames.
+    assert_eq!(quick.train_crop, Some([160, 128]));
+    assert_eq!(quick.learning_rate, 1e-3);
+    assert_eq!(df.train_crop, None);
     // A scale outside (0, 4] is refused, naming the field.
     let err = quick
         .clone()
@@ -330,4 +409,65 @@ fn presets_carry_densefusions_numbers() {
     );
     // DenseFusion jitters its segmentation frames; the CPU preset does not.
     assert!(df.augment.color_jitter && !quick.augment.color_jitter);
+}
+
+/// The cosine decay starts at the rate, halves it midway, ends at 0 and never goes past; off,
+/// the rate is constant.
+#[test]
+fn the_cosine_decay_runs_from_the_rate_to_zero() {
+    let c = SegTrainingConfig::quick(3)
+        .with_learning_rate(1e-3)
+        .with_cosine_decay(true);
+    assert_eq!(c.learning_rate_at(0, 100), 1e-3);
+    assert!((c.learning_rate_at(50, 100) - 5e-4).abs() < 1e-15);
+    assert!((c.learning_rate_at(25, 100) - 1e-3 * (0.5 + 0.5 * 0.5f64.sqrt())).abs() < 1e-15);
+    assert!(c.learning_rate_at(100, 100).abs() < 1e-15);
+    assert!(c.learning_rate_at(150, 100).abs() < 1e-15);
+    let constant = c.clone().with_cosine_decay(false);
+    assert_eq!(constant.learning_rate_at(50, 100), 1e-3);
+    // An older config.json decays nothing.
+    let mut old = serde_json::to_value(&c).unwrap();
+    old.as_object_mut().unwrap().remove("cosine_decay");
+    SegTrainingConfig::upgrade_json(&mut old);
+    assert!(
+        !serde_json::from_value::<SegTrainingConfig>(old)
+            .unwrap()
+            .cosine_decay
+    );
+}
+
+/// A training crop must be positive and a multiple of 32 on both sides; a config written before
+/// crops existed trains on whole frames.
+#[test]
+fn training_crops_are_checked_and_older_configs_take_whole_frames() {
+    let quick = SegTrainingConfig::quick(3);
+    for good in [[32, 32], [160, 128]] {
+        quick
+            .clone()
+            .with_train_crop(Some(good))
+            .validate(Path::new("config.json"), 3)
+            .unwrap();
+    }
+    for bad in [[0, 128], [160, 0], [100, 128], [160, 120]] {
+        let err = quick
+            .clone()
+            .with_train_crop(Some(bad))
+            .validate(Path::new("config.json"), 3)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("train_crop") && err.contains("multiples of 32"),
+            "{bad:?}: {err}"
+        );
+    }
+    let cropped = quick.clone().with_train_crop(Some([160, 128]));
+    let mut old = serde_json::to_value(&cropped).unwrap();
+    old.as_object_mut().unwrap().remove("train_crop");
+    let read = serde_json::from_value::<SegTrainingConfig>(old.clone()).unwrap();
+    SegTrainingConfig::upgrade_json(&mut old);
+    let upgraded = serde_json::from_value::<SegTrainingConfig>(old).unwrap();
+    for c in [read, upgraded] {
+        assert_eq!(c.train_crop, None);
+        assert_eq!(c, quick.clone().with_train_crop(None));
+    }
 }

@@ -46,7 +46,7 @@ fn a_few_dozen_steps_fit_one_frame() {
     let before = trainer.evaluate(std::slice::from_ref(&sample));
     let mut first = None;
     for _ in 0..80 {
-        let stats = trainer.step(std::slice::from_ref(&sample));
+        let stats = trainer.step(std::slice::from_ref(&sample), config.learning_rate);
         first.get_or_insert(stats.mean_loss());
     }
     let after = trainer.evaluate(std::slice::from_ref(&sample));

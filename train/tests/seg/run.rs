@@ -11,7 +11,9 @@ use pam_infer::weights::card::catalogue_objects;
 use pam_infer::weights::native::{SEGMENTATION_FILE, read_safetensors};
 use pam_infer::weights::{ModelCard, Provenance, Weights};
 use pam_train::seg::data::SegFrames;
-use pam_train::seg::{SegTrainingConfig, export_into, run_seg_training, run_seg_training_on};
+use pam_train::seg::{
+    SegRunSummary, SegTrainingConfig, export_into, run_seg_training, run_seg_training_on,
+};
 
 use crate::common::{lock_device_rng, render_tiny};
 
@@ -29,6 +31,24 @@ fn tiny_config(objects: usize, epochs: usize) -> SegTrainingConfig {
 /// [`tiny_config`] training on 32x32 crops of the 80x60 frames.
 fn cropped(objects: usize, epochs: usize) -> SegTrainingConfig {
     tiny_config(objects, epochs).with_train_crop(Some([32, 32]))
+}
+
+/// The two runs (folder, summary) end with the same network after `epochs` epochs, bit for
+/// bit, and logged the same epochs.
+fn assert_same_run(a: (&Path, &SegRunSummary), b: (&Path, &SegRunSummary), epochs: usize) {
+    assert!(
+        checkpoint_net(a.0, epochs) == checkpoint_net(b.0, epochs),
+        "the resumed run's network differs from the uninterrupted run's"
+    );
+    assert_eq!(b.1.epochs.len(), epochs);
+    for (x, y) in a.1.epochs.iter().zip(&b.1.epochs) {
+        assert_eq!(x.epoch, y.epoch);
+        assert_eq!(x.learning_rate, y.learning_rate);
+        assert_eq!(x.train_ce, y.train_ce);
+        assert_eq!(x.val_ce, y.val_ce);
+        assert_eq!(x.val_iou, y.val_iou);
+        assert_eq!(x.best, y.best);
+    }
 }
 
 fn checkpoint_net(run: &Path, epoch: usize) -> Vec<u8> {
@@ -96,18 +116,7 @@ fn a_resumed_run_ends_where_an_uninterrupted_one_does() {
         checkpoint_net(&a, 2) != checkpoint_net(&a, 3),
         "epoch 3 changed nothing"
     );
-    assert!(
-        checkpoint_net(&a, 3) == checkpoint_net(&b, 3),
-        "the resumed run's network differs from the uninterrupted run's"
-    );
-    assert_eq!(resumed.epochs.len(), 3);
-    for (x, y) in whole.epochs.iter().zip(&resumed.epochs) {
-        assert_eq!(x.epoch, y.epoch);
-        assert_eq!(x.train_ce, y.train_ce);
-        assert_eq!(x.val_ce, y.val_ce);
-        assert_eq!(x.val_iou, y.val_iou);
-        assert_eq!(x.best, y.best);
-    }
+    assert_same_run((&a, &whole), (&b, &resumed), 3);
     assert_eq!(whole.best_epoch, resumed.best_epoch);
     // One metrics line per epoch, in order, in both folders.
     for run in [&a, &b] {
@@ -192,17 +201,7 @@ fn a_killed_cosine_run_resumes_on_its_schedule() {
     copy_dir(&a, &b);
     std::fs::remove_dir_all(b.join("checkpoints/epoch-0003")).unwrap();
     let resumed = train(&b, true);
-    assert!(
-        checkpoint_net(&a, 3) == checkpoint_net(&b, 3),
-        "the resumed run's network differs from the uninterrupted run's"
-    );
-    assert_eq!(resumed.epochs.len(), 3);
-    for (x, y) in whole.epochs.iter().zip(&resumed.epochs) {
-        assert_eq!(x.learning_rate, y.learning_rate);
-        assert_eq!(x.train_ce, y.train_ce);
-        assert_eq!(x.val_ce, y.val_ce);
-        assert_eq!(x.val_iou, y.val_iou);
-    }
+    assert_same_run((&a, &whole), (&b, &resumed), 3);
 }
 
 fn copy_dir(from: &Path, to: &Path) {

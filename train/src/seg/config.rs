@@ -78,7 +78,8 @@ pub struct SegTrainingConfig {
     pub train_crop: Option<[u32; 2]>,
     /// The learning rate falls along a half cosine, from `learning_rate` at the run's first
     /// step to 0 after its last image (SGDR without restarts, Loshchilov and Hutter 2017), and
-    /// is constant when false (DenseFusion). A resumed run takes the rate where it stopped.
+    /// is constant when false (DenseFusion). A resumed run takes the rate where it stopped;
+    /// one resumed with more `epochs` follows the cosine of its new length from there.
     #[config(default = false)]
     pub cosine_decay: bool,
 }

@@ -2,7 +2,7 @@
 //! independently (PIL / PyYAML, once, by hand), and the pose checked against the pixels with
 //! the LineMod mesh.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use glam::DVec3;
 use scenes::real::{LinemodPreprocessed, MaskSource};
@@ -15,20 +15,6 @@ use crate::common;
 
 pub fn root() -> Option<PathBuf> {
     common::shared("real/Linemod_preprocessed")
-}
-
-/// A copy of the shared tree in `dir`, so a test can add `info.yml` / `test.txt` or break files.
-pub fn copy_tree(from: &Path, to: &Path) {
-    for entry in std::fs::read_dir(from).unwrap() {
-        let entry = entry.unwrap();
-        let dest = to.join(entry.file_name());
-        if entry.path().is_dir() {
-            std::fs::create_dir_all(&dest).unwrap();
-            copy_tree(&entry.path(), &dest);
-        } else {
-            std::fs::copy(entry.path(), &dest).unwrap();
-        }
-    }
 }
 
 #[test]
@@ -128,7 +114,7 @@ fn the_ape_pose_agrees_with_its_mask_and_depth() {
 fn info_yml_and_split_lists_are_used_when_present() {
     let Some(root) = root() else { return };
     let dir = tempfile::tempdir().unwrap();
-    copy_tree(&root, dir.path());
+    common::copy_tree(&root, dir.path());
     let obj = dir.path().join("data/01");
     std::fs::write(obj.join("test.txt"), "0000\n\n").unwrap();
     std::fs::write(obj.join("train.txt"), "0000\n0004\n").unwrap();
@@ -167,7 +153,7 @@ fn info_yml_and_split_lists_are_used_when_present() {
 fn benchvise_style_frames_pick_the_folders_object() {
     let Some(root) = root() else { return };
     let dir = tempfile::tempdir().unwrap();
-    copy_tree(&root, dir.path());
+    common::copy_tree(&root, dir.path());
     // Pretend folder 01 is a multi-object scene: another object's entry first.
     let gt = dir.path().join("data/01/gt.yml");
     let text = std::fs::read_to_string(&gt).unwrap();

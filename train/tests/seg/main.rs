@@ -7,4 +7,6 @@ mod iou;
 mod labels;
 mod loss;
 mod run;
+#[path = "../../../scenes/tests/common/mod.rs"]
+mod shared;
 mod training;

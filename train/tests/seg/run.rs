@@ -1,6 +1,6 @@
 //! Whole runs on a tiny rendered dataset: resuming gives the network of an uninterrupted
-//! run (training on seeded crops), the config guards a run folder, and the best network merges into a pam-infer weights
-//! folder.
+//! run (training on seeded crops), the config guards a run folder, and the best network
+//! merges into a pam-infer weights folder.
 
 use std::path::Path;
 
@@ -16,6 +16,7 @@ use pam_train::seg::{
 };
 
 use crate::common::{lock_device_rng, render_tiny};
+use crate::shared::copy_tree;
 
 fn tiny_config(objects: usize, epochs: usize) -> SegTrainingConfig {
     SegTrainingConfig::new(SegNetConfig::new(objects + 1).with_width(4))
@@ -198,23 +199,10 @@ fn a_killed_cosine_run_resumes_on_its_schedule() {
             .windows(2)
             .all(|w| w[1].learning_rate < w[0].learning_rate)
     );
-    copy_dir(&a, &b);
+    copy_tree(&a, &b);
     std::fs::remove_dir_all(b.join("checkpoints/epoch-0003")).unwrap();
     let resumed = train(&b, true);
     assert_same_run((&a, &whole), (&b, &resumed), 3);
-}
-
-fn copy_dir(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).unwrap();
-    for entry in std::fs::read_dir(from).unwrap() {
-        let entry = entry.unwrap();
-        let target = to.join(entry.file_name());
-        if entry.file_type().unwrap().is_dir() {
-            copy_dir(&entry.path(), &target);
-        } else {
-            std::fs::copy(entry.path(), target).unwrap();
-        }
-    }
 }
 
 #[test]

@@ -11,8 +11,9 @@ use scenes::Pose;
 use scenes::catalogue::{Catalogue, CatalogueOptions, ObjectRef};
 use scenes::real::{LinemodPreprocessed, MaskSource};
 
-use super::support::{assert_same_frame, copy_tree, fraction_on_mask};
+use super::support::{assert_same_frame, fraction_on_mask};
 use crate::common;
+use crate::common::copy_tree;
 
 fn root() -> Option<PathBuf> {
     common::shared("real/Linemod_preprocessed")

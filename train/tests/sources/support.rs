@@ -1,7 +1,5 @@
-//! Helpers of the source tests: frame comparison, projections written from the pinhole model
-//! directly, and copies of the shared trees.
-
-use std::path::Path;
+//! Helpers of the source tests: frame comparison and projections written from the pinhole
+//! model directly.
 
 use image::GrayImage;
 use scenes::AnnotatedFrame;
@@ -73,18 +71,4 @@ pub fn visible_with_depth(frame: &AnnotatedFrame, i: usize) -> u64 {
         .zip(frame.depth_mm.as_raw())
         .filter(|&(&m, &d)| m == 255 && d > 0.0)
         .count() as u64
-}
-
-/// A copy of the tree `from` in `to`.
-pub fn copy_tree(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).unwrap();
-    for entry in std::fs::read_dir(from).unwrap() {
-        let entry = entry.unwrap();
-        let dest = to.join(entry.file_name());
-        if entry.path().is_dir() {
-            copy_tree(&entry.path(), &dest);
-        } else {
-            std::fs::copy(entry.path(), &dest).unwrap();
-        }
-    }
 }

@@ -7,8 +7,9 @@ use pam_train::data::{FrameSource, ObjectTable, SampleOptions, YcbvFrames, YcbvS
 use scenes::catalogue::{Catalogue, CatalogueOptions, ObjectRef};
 use scenes::real::{PoseFrame, YcbVideo};
 
-use super::support::{any_mask, assert_same_frame, copy_tree, fraction_on_mask};
+use super::support::{any_mask, assert_same_frame, fraction_on_mask};
 use crate::common;
+use crate::common::copy_tree;
 
 fn root() -> Option<PathBuf> {
     common::shared("real/YCB_Video_Dataset")

@@ -18,7 +18,7 @@ pub const EXAMPLES: &str = "Examples:
                 --epochs 20 --samples-per-epoch 650
   # larger crops than the preset's 160x128, the rate falling to 0 along a half cosine
   pam-train seg --data D/train_pbr --val V/test --objects 6,7,8 --out runs/seg-wide \\
-                --train-crop 224,160 --cosine-decay";
+                --train-crop 224 160 --cosine-decay";
 
 #[derive(clap::Args, Debug)]
 pub struct SegArgs {
@@ -50,9 +50,10 @@ pub struct SegArgs {
     /// Weight the classes by median frequency balancing instead of every pixel alike.
     #[arg(long)]
     pub balance_classes: bool,
-    /// Train on crops of WIDTH,HEIGHT pixels (multiples of 32) of the resized frames, at seeded
-    /// random positions (overrides the preset's `train_crop`); validation sees whole frames.
-    #[arg(long, value_delimiter = ',', num_args = 2, value_names = ["WIDTH", "HEIGHT"])]
+    /// Train on crops of WIDTH x HEIGHT pixels (multiples of 32) of the resized frames, at
+    /// seeded random positions (overrides the preset's `train_crop`); validation sees whole
+    /// frames.
+    #[arg(long, num_args = 2, value_names = ["WIDTH", "HEIGHT"])]
     pub train_crop: Option<Vec<u32>>,
     /// Let the learning rate fall along a half cosine to 0 at the run's last step (overrides
     /// the preset's constant rate).

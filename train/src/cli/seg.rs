@@ -117,3 +117,30 @@ pub fn run(args: SegArgs) -> Result<()> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::SegArgs;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        seg: SegArgs,
+    }
+
+    fn parse(extra: &[&str]) -> Result<SegArgs, clap::Error> {
+        let base = ["pam-train", "--data", "d", "--val", "v", "--out", "o"];
+        Cli::try_parse_from(base.iter().chain(extra)).map(|cli| cli.seg)
+    }
+
+    /// `--train-crop` takes the width and the height as two values, as the examples write it.
+    #[test]
+    fn train_crop_takes_width_then_height() {
+        let args = parse(&["--train-crop", "224", "160", "--cosine-decay"]).unwrap();
+        assert_eq!(args.train_crop, Some(vec![224, 160]));
+        assert!(args.cosine_decay);
+        assert!(parse(&["--train-crop", "224"]).is_err());
+        assert_eq!(parse(&[]).unwrap().train_crop, None);
+    }
+}

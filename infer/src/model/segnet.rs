@@ -65,12 +65,19 @@ pub struct SegNetConfig {
     /// training run's `image_scale`) sees objects at the size it learnt them.
     #[config(default = 1.0)]
     pub input_scale: f64,
+    /// Each decoder stage adds the output of its encoder stage (before that stage's pooling)
+    /// to the unpooled features, as LinkNet does (Chaurasia and Culurciello 2017): the decoder
+    /// sees the full-resolution features of every stage instead of only where the maxima were,
+    /// which recovers object borders and trains in fewer steps. No parameters are added; false
+    /// is DenseFusion's SegNet.
+    #[config(default = false)]
+    pub skip_connections: bool,
 }
 
 impl SegNetConfig {
     /// Fields added after the first release; an older card gets their defaults, which are
     /// what those networks were run with.
-    pub const ADDED_FIELDS: [&'static str; 1] = ["input_scale"];
+    pub const ADDED_FIELDS: [&'static str; 2] = ["input_scale", "skip_connections"];
 
     /// Gives a serialised config written before [`Self::ADDED_FIELDS`] existed their defaults.
     pub fn upgrade_json(config: &mut serde_json::Value) {
@@ -102,9 +109,12 @@ impl SegNetConfig {
         Self::new(num_classes)
     }
 
-    /// A quarter-width SegNet (width 16, ~1/16 of the parameters and compute) for CPU users.
+    /// A quarter-width SegNet (width 16, ~1/16 of the parameters and compute) for CPU users,
+    /// with [`Self::skip_connections`].
     pub fn cpu(num_classes: usize) -> Self {
-        Self::new(num_classes).with_width(16)
+        Self::new(num_classes)
+            .with_width(16)
+            .with_skip_connections(true)
     }
 
     /// Builds the network with PyTorch's default initialisation (burn's conv default is the
@@ -151,6 +161,7 @@ impl SegNetConfig {
             encoder,
             decoder,
             logits: conv3x3(w, self.num_classes).init(device),
+            skip_connections: self.skip_connections,
         }
     }
 
@@ -190,6 +201,9 @@ pub struct SegNet {
     pub decoder: Vec<Vec<ConvBnRelu>>,
     /// The last 3x3 conv, width -> classes, with no BatchNorm or activation.
     pub logits: Conv2d,
+    /// [`SegNetConfig::skip_connections`].
+    #[module(skip)]
+    pub skip_connections: bool,
 }
 
 impl SegNet {
@@ -214,13 +228,17 @@ impl SegNet {
                 x = block.forward(x);
             }
             let [_, _, h, w] = x.dims();
+            let skip = self.skip_connections.then(|| x.clone());
             let (down, indices) = max_pool2d_with_indices(x, MaxPoolOptions::new([2, 2]));
-            pooled.push((indices, [h, w]));
+            pooled.push((indices, [h, w], skip));
             x = down;
         }
         for stage in &self.decoder {
-            let (indices, size) = pooled.pop().expect("one pooling per decoder stage");
+            let (indices, size, skip) = pooled.pop().expect("one pooling per decoder stage");
             x = max_unpool2d(x, indices, size);
+            if let Some(skip) = skip {
+                x = x + skip;
+            }
             for block in stage {
                 x = block.forward(x);
             }

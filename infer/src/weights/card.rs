@@ -276,7 +276,7 @@ mod tests {
     /// A card whose segmentation predates `input_scale` runs the network at the scale its
     /// training recorded, else at the frame's size.
     #[test]
-    fn an_older_segmentation_entry_takes_the_recorded_training_scale() {
+    fn an_older_segmentation_entry_takes_the_recorded_training_scale_and_no_skips() {
         let objects = vec![CardObject {
             class_index: 0,
             obj_id: 1,
@@ -311,6 +311,16 @@ mod tests {
         };
         assert_eq!(load_without_scale(Some(0.25)), 0.25);
         assert_eq!(load_without_scale(None), 1.0);
+        // A card written before the skip connections existed ran the network without them.
+        let mut json = serde_json::to_value(&card).unwrap();
+        assert_eq!(json["segmentation"]["skip_connections"], true);
+        json["segmentation"]
+            .as_object_mut()
+            .unwrap()
+            .remove("skip_connections");
+        std::fs::write(&path, serde_json::to_string(&json).unwrap()).unwrap();
+        let old = ModelCard::load(&path).unwrap().segmentation.unwrap();
+        assert!(!old.skip_connections);
         // A written scale wins, and a bad one is refused with the field named.
         std::fs::write(&path, serde_json::to_string(&card).unwrap()).unwrap();
         assert_eq!(ModelCard::load(&path).unwrap(), card);

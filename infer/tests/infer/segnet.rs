@@ -159,6 +159,55 @@ fn unpool_backward_on_autodiff() {
     }
 }
 
+/// The skip-connected forward spelled out from the network's own layers: every encoder stage's
+/// output before its pooling is added to the decoder's unpooled features of that stage.
+fn linknet_forward(net: &SegNet, image: Tensor<4>) -> Tensor<4> {
+    let mut x = image;
+    let mut saved = Vec::new();
+    for stage in &net.encoder {
+        for block in stage {
+            x = block.forward(x);
+        }
+        let [_, _, h, w] = x.dims();
+        let (down, indices) = max_pool2d_with_indices(x.clone(), MaxPoolOptions::new([2, 2]));
+        saved.push((x, indices, [h, w]));
+        x = down;
+    }
+    for (stage, (features, indices, size)) in net.decoder.iter().zip(saved.into_iter().rev()) {
+        x = max_unpool2d(x, indices, size) + features;
+        for block in stage {
+            x = block.forward(x);
+        }
+    }
+    net.logits.forward(x)
+}
+
+#[test]
+fn skip_connections_add_each_encoder_stage_to_its_decoder_stage() {
+    let _rng = pam_infer::device_rng::lock();
+    let device = Device::default();
+    let config = SegNetConfig::new(3).with_width(4);
+    let plain = seeded_net(&config, 8, &device).valid();
+    let linked = seeded_net(&config.clone().with_skip_connections(true), 8, &device).valid();
+    let image = random_tensor([2, 3, 64, 96], 9, &device);
+    let got = values(linked.forward(image.clone()));
+    let expected = values(linknet_forward(&linked, image.clone()));
+    let worst = got
+        .iter()
+        .zip(&expected)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0f32, f32::max);
+    assert!(worst < 1e-4, "skip-connected logits differ by {worst}");
+    // The same parameters without the skips give other logits: the option is not a no-op.
+    let unlinked = values(plain.forward(image));
+    let moved = got
+        .iter()
+        .zip(&unlinked)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0f32, f32::max);
+    assert!(moved > 1e-3, "the skips change the logits by only {moved}");
+}
+
 #[test]
 fn segnet_trains_on_autodiff() {
     let _rng = pam_infer::device_rng::lock();

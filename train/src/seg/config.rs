@@ -110,11 +110,11 @@ impl SegTrainingConfig {
         )
     }
 
-    /// A few minutes on a CPU: the quarter-width SegNet on 160x128 crops of half-size frames,
-    /// Adam 1e-3 (DenseFusion's 1e-4 moves too little in a few minutes), batches of 6, 3
-    /// epochs of 200 crops, 20 validation images. A crop has a quarter of a 320x240 frame's
-    /// pixels (a fifth of the padded 320x256 the network computes), and trains 4x more images a
-    /// second; batches of 6 train 1.2x more frames a second than DenseFusion's 3
+    /// A few minutes on a CPU: the quarter-width SegNet with skip connections on 160x128 crops of
+    /// half-size frames, Adam 1e-3 (DenseFusion's 1e-4 moves too little in a few minutes), batches
+    /// of 6, 3 epochs of 200 crops, 20 validation images. A crop has a quarter of a 320x240
+    /// frame's pixels (a fifth of the padded 320x256 the network computes), and trains 4x more
+    /// images a second; batches of 6 train 1.2x more frames a second than DenseFusion's 3
     /// (docs/benchmarks.md#training-speed).
     pub fn quick(num_objects: usize) -> Self {
         Self::new(SegNetConfig::cpu(num_objects + 1))

@@ -5,6 +5,8 @@
 //! and a mirrored decoder that max-unpools with those indices (values go back to where the
 //! maxima were, zeros elsewhere) before each stage. Every conv is 3x3, padding 1, with bias,
 //! followed by BatchNorm (momentum 0.1) and ReLU, except the last, which gives the logits.
+//! [`SegNetConfig::skip_connections`] (off in DenseFusion's) adds each encoder stage's output to
+//! its decoder stage's unpooled input, as LinkNet does.
 //!
 //! Parameter paths against DenseFusion's `vanilla_segmentation/segnet.py` (stage `S` and layer
 //! `L` counted from 1; `n_S` the layers of stage `S`):

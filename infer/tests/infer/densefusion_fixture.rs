@@ -16,6 +16,7 @@ use pam_infer::weights::named::collect;
 use safetensors::SafeTensors;
 
 use crate::common;
+use crate::max_abs_diff;
 
 /// The device `$PAM_TEST_BACKEND` names (`flex` when unset), printed so that the log says
 /// which backend the case ran on.
@@ -75,14 +76,6 @@ fn to_vec(t: Tensor<3>) -> Vec<f32> {
         .convert::<f32>()
         .try_into_vec::<f32>()
         .unwrap()
-}
-
-fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
-    assert_eq!(a.len(), b.len());
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0, f32::max)
 }
 
 /// Quaternions q and -q are one rotation.

@@ -16,3 +16,12 @@ mod seg_eval;
 mod segnet;
 #[cfg(feature = "wgpu")]
 mod wgpu;
+
+/// The largest absolute difference between two equally long lists.
+fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f32::max)
+}

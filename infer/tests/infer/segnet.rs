@@ -11,6 +11,8 @@ use pam_infer::segmentation::{LabelMap, labels_from_logits, segment, segnet_inpu
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use crate::max_abs_diff;
+
 fn seeded_net(config: &SegNetConfig, seed: u64, device: &Device) -> SegNet {
     device.seed(seed);
     config.init(device)
@@ -192,19 +194,11 @@ fn skip_connections_add_each_encoder_stage_to_its_decoder_stage() {
     let image = random_tensor([2, 3, 64, 96], 9, &device);
     let got = values(linked.forward(image.clone()));
     let expected = values(linknet_forward(&linked, image.clone()));
-    let worst = got
-        .iter()
-        .zip(&expected)
-        .map(|(a, b)| (a - b).abs())
-        .fold(0.0f32, f32::max);
+    let worst = max_abs_diff(&got, &expected);
     assert!(worst < 1e-4, "skip-connected logits differ by {worst}");
     // The same parameters without the skips give other logits: the option is not a no-op.
     let unlinked = values(plain.forward(image));
-    let moved = got
-        .iter()
-        .zip(&unlinked)
-        .map(|(a, b)| (a - b).abs())
-        .fold(0.0f32, f32::max);
+    let moved = max_abs_diff(&got, &unlinked);
     assert!(moved > 1e-3, "the skips change the logits by only {moved}");
 }
 

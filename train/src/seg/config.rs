@@ -111,11 +111,11 @@ impl SegTrainingConfig {
     }
 
     /// A few minutes on a CPU: the quarter-width SegNet with skip connections on 160x128 crops of
-    /// half-size frames, Adam 1e-3 (DenseFusion's 1e-4 moves too little in a few minutes), batches
-    /// of 6, 3 epochs of 200 crops, 20 validation images. A crop has a quarter of a 320x240
-    /// frame's pixels (a fifth of the padded 320x256 the network computes), and trains 4x more
-    /// images a second; batches of 6 train 1.2x more frames a second than DenseFusion's 3
-    /// (docs/benchmarks.md#training-speed).
+    /// half-size frames, Adam from 1e-3 (DenseFusion's 1e-4 moves too little in a few minutes)
+    /// falling along a half cosine to 0 at the run's end, batches of 6, 3 epochs of 200 crops, 20
+    /// validation images. A crop has a quarter of a 320x240 frame's pixels (a fifth of the
+    /// padded 320x256 the network computes), and trains 4x more images a second; batches of 6
+    /// train 1.2x more frames a second than DenseFusion's 3 (docs/benchmarks.md#training-speed).
     pub fn quick(num_objects: usize) -> Self {
         Self::new(SegNetConfig::cpu(num_objects + 1))
             .with_learning_rate(1e-3)
@@ -125,6 +125,7 @@ impl SegTrainingConfig {
             .with_val_samples(Some(20))
             .with_image_scale(0.5)
             .with_train_crop(Some([160, 128]))
+            .with_cosine_decay(true)
     }
 
     /// A preset by name (`densefusion`, `quick`).

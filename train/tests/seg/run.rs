@@ -374,6 +374,8 @@ fn presets_carry_densefusions_numbers() {
     assert_eq!(quick.train_crop, Some([160, 128]));
     assert_eq!(quick.learning_rate, 1e-3);
     assert_eq!(df.train_crop, None);
+    // The CPU preset's rate falls along the cosine; DenseFusion's is constant.
+    assert!(quick.cosine_decay && !df.cosine_decay);
     // A scale outside (0, 4] is refused, naming the field.
     let err = quick
         .clone()

@@ -5,8 +5,17 @@
 //!
 //! The state is plain data, saved with every checkpoint, so a resumed run takes the same
 //! decisions as an uninterrupted one.
+//!
+//! [`cosine_annealing`] is the half-cosine rate the classification and segmentation runs share.
 
 use serde::{Deserialize, Serialize};
+
+/// A learning rate annealed along a half cosine (SGDR without restarts, Loshchilov and Hutter
+/// 2017; PyTorch's `CosineAnnealingLR`): `min + (base - min) (1 + cos(pi t)) / 2` at progress
+/// `t`, so `base` at 0 and `min` at 1.
+pub fn cosine_annealing(base: f64, min: f64, progress: f64) -> f64 {
+    min + (base - min) * (1.0 + (std::f64::consts::PI * progress).cos()) / 2.0
+}
 
 /// Which network is being fitted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

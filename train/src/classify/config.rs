@@ -7,7 +7,6 @@
 //! `pytorch/main.py`), with or without PAMs at the paper's sites, and
 //! [`ClassifyTrainingConfig::quick`] to shorten either for a 2-core CPU.
 
-use std::f64::consts::PI;
 use std::path::Path;
 
 use burn::prelude::*;
@@ -15,6 +14,7 @@ use pam_infer::model::classify::{ClassifierConfig, DgcnnConfig, PointNetConfig};
 use serde::{Deserialize, Serialize};
 
 use crate::error::TrainError;
+use crate::schedule::cosine_annealing;
 
 /// Which network a preset builds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -131,8 +131,7 @@ impl LrSchedule {
                 (base * factor.powi(steps as i32)).max(floor)
             }
             LrSchedule::Cosine { min_lr } => {
-                let t = done as f64 / epochs.max(1) as f64;
-                min_lr + (base - min_lr) * (1.0 + (PI * t).cos()) / 2.0
+                cosine_annealing(base, min_lr, done as f64 / epochs.max(1) as f64)
             }
         }
     }

@@ -8,6 +8,7 @@ use burn::prelude::*;
 use pam_infer::model::segnet::{SEGNET_INPUT_MULTIPLE, SegNetConfig, check_scale};
 
 use crate::error::TrainError;
+use crate::schedule::cosine_annealing;
 
 /// The augmentations of the training images (validation images are never augmented).
 #[derive(Config, Debug, PartialEq)]
@@ -144,8 +145,11 @@ impl SegTrainingConfig {
         if !self.cosine_decay || total == 0 {
             return self.learning_rate;
         }
-        let progress = (done as f64 / total as f64).min(1.0);
-        self.learning_rate * 0.5 * (1.0 + (std::f64::consts::PI * progress).cos())
+        cosine_annealing(
+            self.learning_rate,
+            0.0,
+            (done as f64 / total as f64).min(1.0),
+        )
     }
 
     /// Checks the config against itself and the run's `num_objects`; `file` is where it came
